@@ -1,0 +1,54 @@
+// A bump allocator for tape memory (node objects, values and gradients).
+//
+// Blocks start at 64 KiB and double; `recover_all()` rewinds to the start but keeps every block,
+// so a training loop that records the same graph each step allocates nothing from the heap after
+// its first step. Everything placed here must be trivially destructible: nothing is ever destroyed.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "autograd/real.hpp"
+
+SUHMO_BEGIN
+namespace ad {
+
+class Arena {
+ public:
+  static constexpr std::size_t kAlignment = 64;  // one cache line; also AVX-512 friendly
+
+  struct Mark {
+    std::size_t block = 0;
+    std::size_t offset = 0;
+  };
+
+  Arena() = default;
+  Arena(const Arena&) = delete;
+  Arena& operator=(const Arena&) = delete;
+  ~Arena();
+
+  /// Uninitialised, 64-byte aligned memory valid until the next recover_all()/rewind() past it.
+  void* allocate(std::size_t bytes);
+
+  Mark mark() const { return {current_, offset_}; }
+  /// Frees (for reuse) everything allocated after `m`.
+  void rewind(Mark m);
+  void recover_all() { rewind({}); }
+
+  std::size_t bytes_reserved() const;          ///< total size of all blocks
+  std::size_t bytes_in_use() const;            ///< bytes handed out since the last recover_all()
+  std::size_t block_allocations() const { return block_allocations_; }  ///< heap calls ever made
+
+ private:
+  struct Block {
+    std::byte* data;
+    std::size_t size;
+  };
+  std::vector<Block> blocks_;
+  std::size_t current_ = 0;  // index of the block being filled
+  std::size_t offset_ = 0;   // first free byte in blocks_[current_]
+  std::size_t block_allocations_ = 0;
+};
+
+}  // namespace ad
+SUHMO_END

@@ -1,0 +1,207 @@
+// The reverse-mode core: nodes, the Var handle, the linear tape and the op-definition helper.
+//
+// A Node holds a value and (when it needs one) a gradient, both in the tape's arena, plus a
+// backward() that adds its gradient's contribution into its inputs' gradients. The tape is a
+// plain list of nodes in creation order, which is already a topological order: backward() seeds
+// the loss and walks the list from newest to oldest. No DFS, no reference counts, no frees.
+//
+// Ops are written with make_op() (see ops_*.cpp): compute the value into tape().new_value(),
+// then hand make_op a lambda that accumulates (+=) into the inputs' gradients.
+#pragma once
+
+#include <initializer_list>
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "autograd/arena.hpp"
+#include "autograd/real.hpp"
+
+SUHMO_BEGIN
+namespace ad {
+
+/// A node of the graph. Trivially destructible (it lives in the arena and is never destroyed).
+struct Node {
+  Real* val = nullptr;
+  Real* grad = nullptr;  // null when no gradient flows through this node
+  Index rows = 0, cols = 0;
+  const char* op = "leaf";
+
+  MatMap value() const { return MatMap(val, rows, cols); }
+  MatMap gradient() const { return MatMap(grad, rows, cols); }
+  virtual void backward() {}
+};
+
+/// A cheap, copyable handle to a node. Valid until the tape is cleared or rewound past it.
+class Var {
+ public:
+  Var() = default;
+  explicit Var(Node* n) : n_(n) {}
+
+  MatMap val() const { return n_->value(); }
+  /// The gradient buffer; only valid when requires_grad().
+  MatMap grad() const { return n_->gradient(); }
+  Index rows() const { return n_->rows; }
+  Index cols() const { return n_->cols; }
+  Index size() const { return n_->rows * n_->cols; }
+  bool requires_grad() const { return n_->grad != nullptr; }
+  const char* op() const { return n_->op; }
+  Node* node() const { return n_; }
+  bool defined() const { return n_ != nullptr; }
+
+ private:
+  Node* n_ = nullptr;
+};
+
+/// Thrown for shape mismatches and other misuse; the message names the op and the shapes.
+class ShapeError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+std::string shape_str(Index rows, Index cols);
+inline std::string shape_str(const Var& v) { return shape_str(v.rows(), v.cols()); }
+/// Throws ShapeError("op: what (shapes...)") unless `ok`.
+void check_shape(bool ok, const char* op, const std::string& what);
+
+class Tape {
+ public:
+  Tape();
+  Tape(const Tape&) = delete;
+  Tape& operator=(const Tape&) = delete;
+
+  /// Arena buffer for an op's output value (uninitialised).
+  MatMap new_value(Index rows, Index cols);
+  /// Arena scratch memory an op keeps for its backward (e.g. gate activations), uninitialised.
+  Real* scratch(Index count);
+
+  /// A constant leaf: a copy of `m` with no gradient.
+  Var constant(const Eigen::Ref<const Mat>& m);
+  /// A leaf that collects a gradient (when gradients are enabled).
+  Var variable(const Eigen::Ref<const Mat>& m);
+  /// A leaf over external memory (parameters): value and gradient are not copied, so backward
+  /// accumulates straight into `grad`. Pass grad = nullptr for a frozen parameter.
+  Var external(Real* val, Real* grad, Index rows, Index cols);
+
+  /// Records a node whose value is `value` (from new_value) and whose backward calls
+  /// `backward(node)`. The node gets a zeroed gradient and joins the tape only if gradients are
+  /// enabled and some input requires one; otherwise it is a plain constant and `backward` is dropped.
+  template <class Backward>
+  Var record(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward);
+
+  /// Seeds d loss / d loss = 1 (loss must be 1x1) and runs the reverse sweep.
+  void backward(Var loss);
+  /// Reverse sweep with the output gradient already set by the caller (y.grad() filled).
+  void backward_from_seeded(Var y);
+
+  /// Forget every node and rewind the arena; its blocks are kept for the next step.
+  void clear();
+
+  struct Mark {
+    std::size_t nodes;
+    Arena::Mark arena;
+  };
+  Mark mark() const { return {nodes_.size(), arena_.mark()}; }
+  void rewind(Mark m);
+
+  bool grad_enabled() const { return grad_enabled_; }
+  void set_grad_enabled(bool on) { grad_enabled_ = on; }
+  std::size_t num_nodes() const { return nodes_.size(); }
+  const Arena& arena() const { return arena_; }
+
+ private:
+  Real* alloc_reals(Index count);
+  Node* new_node(const char* op, Real* val, Index rows, Index cols, bool with_grad);
+
+  template <class Backward>
+  struct FnNode final : Node {
+    Backward fn;
+    explicit FnNode(Backward&& f) : fn(std::move(f)) {}
+    void backward() override { fn(static_cast<const Node&>(*this)); }
+  };
+
+  Arena arena_;
+  std::vector<Node*> nodes_;  // recorded nodes, creation (= topological) order
+  bool grad_enabled_ = true;
+};
+
+/// The calling thread's tape. Ops record here.
+Tape& tape();
+
+/// RAII: no nodes are recorded inside (generation, the D step's fake samples, finite differences).
+class NoGrad {
+ public:
+  NoGrad() : prev_(tape().grad_enabled()) { tape().set_grad_enabled(false); }
+  ~NoGrad() { tape().set_grad_enabled(prev_); }
+  NoGrad(const NoGrad&) = delete;
+  NoGrad& operator=(const NoGrad&) = delete;
+
+ private:
+  bool prev_;
+};
+
+/// RAII: everything recorded inside is discarded on exit (nested tape region).
+class TapeScope {
+ public:
+  TapeScope() : mark_(tape().mark()) {}
+  ~TapeScope() { tape().rewind(mark_); }
+  TapeScope(const TapeScope&) = delete;
+  TapeScope& operator=(const TapeScope&) = delete;
+
+ private:
+  Tape::Mark mark_;
+};
+
+/// A copy of `x` that stops gradients.
+Var detach(Var x);
+
+template <class Backward>
+Var Tape::record(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward) {
+  using Fn = std::decay_t<Backward>;
+  static_assert(std::is_trivially_destructible_v<Fn>,
+                "a backward lambda lives in the arena and is never destroyed: capture only Vars, "
+                "scalars, pointers and Eigen::Map views");
+  bool needs_grad = false;
+  if (grad_enabled_)
+    for (const Var& in : inputs) needs_grad = needs_grad || in.requires_grad();
+  if (!needs_grad) return Var(new_node(op, value.data(), value.rows(), value.cols(), false));
+  void* mem = arena_.allocate(sizeof(FnNode<Fn>));
+  auto* node = new (mem) FnNode<Fn>(Fn(std::forward<Backward>(backward)));
+  node->op = op;
+  node->val = value.data();
+  node->rows = value.rows();
+  node->cols = value.cols();
+  node->grad = alloc_reals(value.size());
+  node->gradient().setZero();
+  nodes_.push_back(node);
+  return Var(node);
+}
+
+/// The op-writing entry point: tape().record on the calling thread's tape.
+template <class Backward>
+Var make_op(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward) {
+  return tape().record(op, value, inputs, std::forward<Backward>(backward));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Op registry: every op file registers its op names next to their definitions, and the test
+// suite fails when a registered op has no row in the gradient-check table (tests/op_table.cpp).
+// ---------------------------------------------------------------------------------------------
+struct RegisteredOp {
+  const char* name;
+  const char* file;
+};
+const std::vector<RegisteredOp>& registered_ops();
+bool register_op(const char* name, const char* file);
+
+}  // namespace ad
+SUHMO_END
+
+#define SUHMO_AD_CONCAT_(a, b) a##b
+#define SUHMO_AD_CONCAT(a, b) SUHMO_AD_CONCAT_(a, b)
+/// Registers an op name (a string literal, the same one passed to make_op).
+#define SUHMO_REGISTER_OP(name) \
+  static const bool SUHMO_AD_CONCAT(suhmo_registered_op_, __COUNTER__) = ::suhmo::ad::register_op(name, __FILE__)
