@@ -11,6 +11,7 @@
 
 #include <initializer_list>
 #include <new>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -77,6 +78,12 @@ class Tape {
   MatMap new_value(Index rows, Index cols);
   /// Arena scratch memory an op keeps for its backward (e.g. gate activations), uninitialised.
   Real* scratch(Index count);
+  /// Arena array of trivially destructible T (e.g. the input list of a concat, gather indices).
+  template <class T>
+  T* scratch_array(std::size_t count) {
+    static_assert(std::is_trivially_destructible_v<T>, "arena objects are never destroyed");
+    return static_cast<T*>(arena_.allocate(count * sizeof(T)));
+  }
 
   /// A constant leaf: a copy of `m` with no gradient.
   Var constant(const Eigen::Ref<const Mat>& m);
@@ -90,7 +97,7 @@ class Tape {
   /// `backward(node)`. The node gets a zeroed gradient and joins the tape only if gradients are
   /// enabled and some input requires one; otherwise it is a plain constant and `backward` is dropped.
   template <class Backward>
-  Var record(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward);
+  Var record(const char* op, MatMap value, std::span<const Var> inputs, Backward&& backward);
 
   /// Seeds d loss / d loss = 1 (loss must be 1x1) and runs the reverse sweep.
   void backward(Var loss);
@@ -159,7 +166,7 @@ class TapeScope {
 Var detach(Var x);
 
 template <class Backward>
-Var Tape::record(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward) {
+Var Tape::record(const char* op, MatMap value, std::span<const Var> inputs, Backward&& backward) {
   using Fn = std::decay_t<Backward>;
   static_assert(std::is_trivially_destructible_v<Fn>,
                 "a backward lambda lives in the arena and is never destroyed: capture only Vars, "
@@ -183,6 +190,10 @@ Var Tape::record(const char* op, MatMap value, std::initializer_list<Var> inputs
 /// The op-writing entry point: tape().record on the calling thread's tape.
 template <class Backward>
 Var make_op(const char* op, MatMap value, std::initializer_list<Var> inputs, Backward&& backward) {
+  return tape().record(op, value, std::span<const Var>(inputs.begin(), inputs.size()), std::forward<Backward>(backward));
+}
+template <class Backward>
+Var make_op(const char* op, MatMap value, std::span<const Var> inputs, Backward&& backward) {
   return tape().record(op, value, inputs, std::forward<Backward>(backward));
 }
 
