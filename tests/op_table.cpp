@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <set>
 
+#include "nn/linear.hpp"
+#include "nn/lstm.hpp"
 #include "tests/gradcheck.hpp"
 
 using namespace suhmo;
@@ -53,6 +55,9 @@ struct OpRow {
 };
 
 const Index kGatherIndex[] = {2, 0, 2, 1, 3};
+// Fixed power-iteration vectors for the spectral_normalize row (u (1,3), v (1,4)).
+const Real kSpectralU[] = {0.6, -0.48, 0.64};
+const Real kSpectralV[] = {0.5, 0.5, -0.5, 0.5};
 
 const std::vector<OpRow>& op_table() {
   static const std::vector<OpRow> rows = {
@@ -98,6 +103,9 @@ const std::vector<OpRow>& op_table() {
       {"hinge_real", {{5, 1}}, {Domain::AwayFromPlusMinusOne}, [](auto& x) { return hinge_real(x[0]); }},
       {"hinge_fake", {{5, 1}}, {Domain::AwayFromPlusMinusOne}, [](auto& x) { return hinge_fake(x[0]); }},
       {"mse", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mse(x[0], x[1]); }},
+      // nn/ ops
+      {"lstm_cell", {{2, 12}, {2, 6}, {12, 3}}, {}, [](auto& x) { return nn::lstm_cell(x[0], x[1], x[2]); }},
+      {"spectral_normalize", {{3, 4}}, {}, [](auto& x) { return nn::spectral_normalize(x[0], kSpectralU, kSpectralV); }},
   };
   return rows;
 }

@@ -1,0 +1,174 @@
+// Layers: gradient checks of every nn layer on tiny sizes, the fused LSTM cell against its
+// composite of primitive ops, and the KV cache against full recomputation.
+#include "nn/attention.hpp"
+#include "nn/layers.hpp"
+#include "nn/lstm.hpp"
+#include "tests/gradcheck.hpp"
+
+using namespace suhmo;
+using namespace suhmo::ad;
+
+namespace {
+
+/// Gradient check of a layer: the data inputs through the generic gradcheck, and every
+/// parameter by central differences on the store itself (layers read parameters through
+/// Parameter::var leaves that alias the store, so the store gradient is what training uses).
+void check_layer(const std::string& name, ParamStore& store, const std::vector<Mat>& data,
+                 const test::GradFn& layer) {
+  REQUIRE_GRADCHECK(name + " (inputs)", layer, data);
+  // Parameter gradients: L = sum(R * y) by one backward, versus central differences on the store.
+  std::mt19937_64 rng(99);
+  tape().clear();
+  std::vector<Var> xs;
+  for (const Mat& m : data) xs.push_back(tape().constant(m));
+  store.zero_grad();
+  Var y = layer(xs);
+  Mat R = test::randn(y.rows(), y.cols(), rng);
+  y.grad() += R;
+  tape().backward_from_seeded(y);
+  std::vector<Real> analytic(store.grads(), store.grads() + store.size());
+  tape().clear();
+  auto loss = [&]() {
+    NoGrad ng;
+    TapeScope scope;
+    std::vector<Var> c;
+    for (const Mat& m : data) c.push_back(tape().constant(m));
+    return (layer(c).val().array() * R.array()).sum();
+  };
+  const double eps = 1e-6;
+  std::uniform_int_distribution<std::size_t> pick(0, store.size() - 1);
+  const std::size_t checks = std::min<std::size_t>(store.size(), 300);
+  for (std::size_t k = 0; k < checks; ++k) {
+    std::size_t i = store.size() <= 300 ? k : pick(rng);
+    Real saved = store.values()[i];
+    store.values()[i] = saved + eps;
+    double plus = loss();
+    store.values()[i] = saved - eps;
+    double minus = loss();
+    store.values()[i] = saved;
+    double numeric = (plus - minus) / (2 * eps);
+    std::string param;
+    for (const ParamInfo& p : store.params())
+      if (i >= p.offset && i < p.offset + static_cast<std::size_t>(p.rows * p.cols)) param = p.name;
+    INFO(name << ": parameter " << param << " flat index " << i << " analytical " << analytic[i] << " numerical " << numeric);
+    REQUIRE(std::abs(analytic[i] - numeric) <= 1e-5 + 1e-3 * std::abs(numeric));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("Linear, LayerNorm and MLP pass the gradient check", "[gradcheck][layers]") {
+  std::mt19937_64 rng(1);
+  {
+    ParamStore store;
+    nn::Linear lin(store, "lin", 4, 3, rng);
+    check_layer("Linear", store, {test::randn(5, 4, rng)}, [&](auto& x) { return lin(x[0]); });
+  }
+  {
+    ParamStore store;
+    nn::Linear lin(store, "lin", 4, 3, rng, {true, nn::Init::KaimingNormal, true});
+    // Spectral norm updates u on every training forward; freeze it by running the check under
+    // a fixed u: the gradient treats u, v as constants, like PyTorch.
+    Mat u = lin.spectral_u();
+    check_layer("Linear (spectral norm)", store, {test::randn(5, 4, rng)}, [&](auto& x) {
+      lin.spectral_u() = u;
+      return lin(x[0]);
+    });
+  }
+  {
+    ParamStore store;
+    nn::LayerNorm ln(store, "ln", 5);
+    test::randn(1, 5, rng);
+    ln.gain().value() = test::randn(1, 5, rng);
+    ln.bias().value() = test::randn(1, 5, rng);
+    check_layer("LayerNorm", store, {test::randn(3, 5, rng)}, [&](auto& x) { return ln(x[0]); });
+  }
+  {
+    ParamStore store;
+    nn::MLP mlp(store, "mlp", {4, 6, 5, 2}, rng, {true, 0.01, nn::Init::KaimingNormal, false});
+    check_layer("MLP with LayerNorm", store, {test::randn(3, 4, rng)}, [&](auto& x) { return mlp(x[0]); });
+    REQUIRE_NOTHROW(store.find("mlp.0.weight"));
+    REQUIRE_NOTHROW(store.find("mlp.1.weight"));  // LayerNorm at nn.Sequential position 1
+    REQUIRE_NOTHROW(store.find("mlp.3.weight"));
+    REQUIRE_NOTHROW(store.find("mlp.6.weight"));
+  }
+}
+
+TEST_CASE("LSTM over a sequence passes the gradient check", "[gradcheck][layers]") {
+  std::mt19937_64 rng(2);
+  const Index T = 3, B = 2, I = 3, H = 4;
+  ParamStore store;
+  nn::LSTM lstm(store, "lstm", I, H, rng);
+  check_layer("LSTM T=3", store, {test::randn(T * B, I, rng), test::randn(B, 2 * H, rng, 0.5)},
+              [&](auto& x) { return lstm.run(x[0], T, x[1]); });
+}
+
+namespace {
+/// The LSTM step written with primitive ops only: the reference for the fused cell.
+Var composite_lstm_step(Var x_proj, Var state, Var w_hh) {
+  const Index H = w_hh.cols();
+  Var h = slice_cols(state, 0, H), c = slice_cols(state, H, H);
+  Var gates = add(x_proj, matmul_nt(h, w_hh));
+  Var i = sigmoid(slice_cols(gates, 0, H)), f = sigmoid(slice_cols(gates, H, H));
+  Var g = tanh(slice_cols(gates, 2 * H, H)), o = sigmoid(slice_cols(gates, 3 * H, H));
+  Var c2 = add(mul(f, c), mul(i, g));
+  return concat_cols({mul(o, tanh(c2)), c2});
+}
+}  // namespace
+
+TEST_CASE("the fused LSTM cell equals its composite of primitive ops", "[layers]") {
+  std::mt19937_64 rng(3);
+  const Index B = 3, H = 5;
+  Mat xp = test::randn(B, 4 * H, rng), st = test::randn(B, 2 * H, rng), w = test::randn(4 * H, H, rng, 0.3);
+  Mat R = test::randn(B, 2 * H, rng);
+  auto run = [&](bool fused) {
+    tape().clear();
+    Var a = tape().variable(xp), s = tape().variable(st), W = tape().variable(w);
+    Var y = fused ? nn::lstm_cell(a, s, W) : composite_lstm_step(a, s, W);
+    Var loss = sum_all(mul(y, tape().constant(R)));
+    tape().backward(loss);
+    std::vector<Mat> out = {y.val(), a.grad(), s.grad(), W.grad()};
+    tape().clear();
+    return out;
+  };
+  auto fused = run(true), composite = run(false);
+  for (std::size_t i = 0; i < fused.size(); ++i) {
+    INFO("tensor " << i << " max diff " << (fused[i] - composite[i]).cwiseAbs().maxCoeff());
+    CHECK(fused[i].isApprox(composite[i], 1e-12));
+  }
+}
+
+TEST_CASE("attention layers pass the gradient check", "[gradcheck][layers]") {
+  std::mt19937_64 rng(4);
+  const Index B = 2, T = 3, d = 4;
+  ParamStore store;
+  nn::Attention att(store, "att", d, rng);
+  check_layer("self-attention (causal)", store, {test::randn(B * T, d, rng)}, [&](auto& x) { return att(x[0], x[0], B, true); });
+  check_layer("batch-cross attention", store, {test::randn(B * T, d, rng)},
+              [&](auto& x) { return att(x[0], nn::pair_swap_sequences(x[0], B), B, true); });
+}
+
+TEST_CASE("the KV cache gives what full recomputation gives", "[layers]") {
+  std::mt19937_64 rng(5);
+  const Index B = 4, T = 70, d = 6;  // T beyond the cache's initial capacity: growth is exercised
+  ParamStore store;
+  nn::Attention att(store, "att", d, rng);
+  Mat X = test::randn(B * T, d, rng);
+  tape().clear();
+  NoGrad ng;
+  Mat full = att(tape().constant(X), tape().constant(X), B, true).val();
+  nn::KVCache cache;
+  cache.reset(B, d);
+  double worst = 0;
+  for (Index t = 0; t < T; ++t) {
+    TapeScope scope;
+    Mat step(B, d);
+    for (Index b = 0; b < B; ++b) step.row(b) = X.row(b * T + t);
+    Var s = tape().constant(step);
+    Mat y = att.decode(s, s, cache).val();
+    for (Index b = 0; b < B; ++b) worst = std::max(worst, (y.row(b) - full.row(b * T + t)).cwiseAbs().maxCoeff());
+  }
+  INFO("max |cached - full| = " << worst);
+  CHECK(worst < 1e-12);
+  tape().clear();
+}
