@@ -25,6 +25,9 @@ struct Track {
   std::string split;
   double fps = kFps;
   double width = 0, height = 0;  // frame size the coordinates refer to (0 = unknown)
+  // A file whose NaN gaps were too long to interpolate is split into pieces (data/dataset.hpp):
+  int piece = 0;        // index of this piece among the file's kept pieces
+  int start_frame = 0;  // row of the file where this piece starts
 };
 
 /// Landmark index groups (0-based, iBUG 300-W / dlib layout).
