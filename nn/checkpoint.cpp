@@ -420,6 +420,9 @@ void save_checkpoint(const std::string& path, const Checkpoint& ck) {
 }
 
 Checkpoint load_checkpoint(const std::string& path) {
+  std::error_code ec;
+  // An ifstream "opens" a directory and then reads nothing, which would read as a bad magic.
+  if (std::filesystem::is_directory(path, ec)) throw CheckpointError("cannot load checkpoint '" + path + "': it is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CheckpointError("cannot open checkpoint '" + path + "': " + errno_text(errno));
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

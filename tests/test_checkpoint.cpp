@@ -162,6 +162,10 @@ TEST_CASE("damaged checkpoint files are rejected with a clear message", "[checkp
     require_rejected(good.substr(0, 20), "truncated");
     require_rejected(good.substr(0, 3), "bad magic");
   }
+  SECTION("every truncation length is rejected") {
+    for (std::size_t n = 0; n < good.size(); ++n)
+      REQUIRE_THROWS_AS(parse_checkpoint(reinterpret_cast<const std::uint8_t*>(good.data()), n, "mem"), CheckpointError);
+  }
   SECTION("every single flipped bit is caught") {
     // Flipping a header bit may instead produce a magic, version or size error; every other
     // bit must fail the checksum. None may load.
@@ -187,9 +191,10 @@ TEST_CASE("damaged checkpoint files are rejected with a clear message", "[checkp
     require_rejected(bad, "format version 2, but this build reads version 1");
   }
   SECTION("trailing garbage") { require_rejected(good + "x", "unexpected bytes"); }
-  SECTION("missing file") {
+  SECTION("missing file or a directory") {
     REQUIRE_THROWS_WITH(load_checkpoint("/nonexistent/dir/x.ckpt"),
                         Catch::Contains("/nonexistent/dir/x.ckpt") && Catch::Contains("No such file"));
+    REQUIRE_THROWS_WITH(load_checkpoint(temp_dir()), Catch::Contains("is a directory"));
   }
 }
 
