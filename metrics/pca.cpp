@@ -2,7 +2,9 @@
 #include "metrics/pca.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
+#include <random>
 #include <stdexcept>
 
 namespace suhmo::metrics {
@@ -13,8 +15,8 @@ struct Spectrum {
   Eigen::MatrixXd vectors;  // d x m, orthonormal columns in feature space
 };
 
-// Eigenpairs of the covariance C = X^T X / (N - 1) of the centred data X, sorted descending.
-Spectrum covariance_spectrum(const Eigen::MatrixXd& centred) {
+// All eigenpairs of the covariance C = X^T X / (N - 1) of the centred data X, sorted descending.
+Spectrum full_spectrum(const Eigen::MatrixXd& centred) {
   const double n1 = static_cast<double>(centred.rows() - 1);
   Spectrum s;
   if (centred.rows() >= centred.cols()) {
@@ -35,6 +37,42 @@ Spectrum covariance_spectrum(const Eigen::MatrixXd& centred) {
   }
   return s;
 }
+
+Eigen::MatrixXd orthonormal_basis(const Eigen::MatrixXd& m) {
+  return Eigen::HouseholderQR<Eigen::MatrixXd>(m).householderQ() * Eigen::MatrixXd::Identity(m.rows(), m.cols());
+}
+
+// Rayleigh-Ritz: the eigenpairs of C restricted to the span of the orthonormal columns of q.
+Spectrum ritz_pairs(const Eigen::MatrixXd& centred, const Eigen::MatrixXd& q) {
+  const Eigen::MatrixXd z = centred * q;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(z.transpose() * z / static_cast<double>(centred.rows() - 1));
+  return {solver.eigenvalues().reverse(), q * solver.eigenvectors().rowwise().reverse()};
+}
+
+// The leading eigenpairs of C by block subspace iteration on a block twice as wide as needed,
+// from a fixed-seed start so the basis is reproducible. Each iteration costs three products of X
+// with a thin block; about 10 iterations settle the wanted Ritz values to 1e-12 x the largest on
+// our motion windows (eigenvectors then agree to ~1e-6).
+Spectrum leading_spectrum(const Eigen::MatrixXd& centred, int wanted) {
+  constexpr int kMaxIterations = 300;
+  constexpr double kTolerance = 1e-12;
+  const Eigen::Index width = std::min<Eigen::Index>(2 * wanted + 8, std::min(centred.rows(), centred.cols()));
+  std::mt19937_64 rng(0x5eed);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd q = Eigen::MatrixXd::NullaryExpr(centred.cols(), width, [&] { return normal(rng); });
+  q = orthonormal_basis(q);
+  Spectrum s = ritz_pairs(centred, q);
+  for (int it = 0; it < kMaxIterations; ++it) {
+    q = orthonormal_basis(centred.transpose() * (centred * s.vectors));
+    Spectrum next = ritz_pairs(centred, q);
+    const double change = (next.values.head(wanted) - s.values.head(wanted)).cwiseAbs().maxCoeff();
+    s = std::move(next);
+    if (change <= kTolerance * s.values(0)) break;
+  }
+  return s;
+}
+
+constexpr Eigen::Index kMaxDenseSize = 512;
 
 int components_to_keep(const Eigen::VectorXd& values, double total, const Pca::Options& options) {
   // Directions with no variance (rank deficiency, or the Gram route's null space) are never kept.
@@ -57,7 +95,12 @@ Pca Pca::fit(const Eigen::MatrixXd& features, const Options& options) {
   p.mean_ = features.colwise().mean().transpose();
   const Eigen::MatrixXd centred = features.rowwise() - p.mean_.transpose();
   p.total_variance_ = centred.squaredNorm() / static_cast<double>(features.rows() - 1);
-  const Spectrum s = covariance_spectrum(centred);
+  // A dense eigendecomposition costs seconds beyond ~500 dimensions (N x N or d x d), the
+  // iteration ~30 products of X with a thin block. Only a fixed k allows the iteration (a
+  // variance fraction needs the whole spectrum).
+  const Eigen::Index dense_size = std::min(centred.rows(), centred.cols());
+  const bool iterative = options.components > 0 && dense_size > kMaxDenseSize && 4 * options.components < dense_size;
+  const Spectrum s = iterative ? leading_spectrum(centred, options.components) : full_spectrum(centred);
   const int k = components_to_keep(s.values, p.total_variance_, options);
   if (k == 0) throw std::invalid_argument("Pca::fit: features have no variance");
   p.basis_ = s.vectors.leftCols(k);

@@ -23,7 +23,9 @@ class Pca {
   Pca() = default;
 
   /// Fits on `features` (N x d, one sample a row). Eigendecomposes the d x d covariance, or the
-  /// N x N Gram matrix when N < d (same nonzero spectrum, far cheaper for long motion windows).
+  /// N x N Gram matrix when N < d (same nonzero spectrum); when both exceed 512 and a fixed k is
+  /// asked for, finds the k leading components by block subspace iteration instead (seconds saved
+  /// per fit on ~1000 motion windows of ~2-10k dimensions).
   static Pca fit(const Eigen::MatrixXd& features, const Options& options);
 
   /// Scores of each row: (x - mean) · components, N x k.

@@ -1,0 +1,139 @@
+// Anchors on the real data (train fits the suite and supplies the anchors, test is the reference):
+// real motion must score best, and each degradation must be caught by the metrics meant to catch
+// it (see metrics/anchors.hpp). Computing all anchors takes ~10 s, so those cases are [slow]; one
+// reduced check (static vs real on FMD_20 and t-FMD) runs with the default suite.
+//
+// Measured (2026-12, shared data train 28 tracks / test 10 tracks, default SuiteConfig,
+// 40-frame windows at stride 20; FLD drift = 10 blocks of 40 frames):
+//   anchor        FLD   FMD_10   FMD_20   FMD_40  t-FMD_40  speed  static  FLD drift
+//   real        15.40     1.33     1.63     2.09      4.39   0.97    0.00  18.82..19.27
+//   static      15.21     7.96     8.32     6.58     12.62   0.00    1.00  19.50..19.50
+//   noise       18.02     6.60     7.08     5.55      4.32   1.00    0.00  22.33..113.58
+//   reversed    15.40     1.14     1.38     1.53      4.32   0.97    0.00  19.27..18.82
+//   doubled     15.30     7.76     4.67     3.77      3.70   1.60    0.00  22.26..26.35
+// Reading: FLD is dominated by the identity gap between train and test (~15) and is blind to
+// static, reversed or doubled motion by design (it scores single frames). t-FMD catches static
+// (3x) but not noise or doubling at 40 frames. Reversed motion is indistinguishable from real on
+// every metric here (FMD even a little lower: sampling noise), so nothing is asserted for it except
+// the exact FLD identity. The doubled speed ratio is 1.6, not 2: tracking jitter (~0.5 px per
+// frame, data README) does not double when frames are dropped.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <iostream>
+
+#include "data/dataset.hpp"
+#include "metrics/anchors.hpp"
+
+using namespace suhmo;
+using namespace suhmo::metrics;
+
+namespace {
+
+const std::string kLandmarks = std::string(SUHMO_SHARED_DATA) + "/landmarks";
+
+// Without the shared data nothing can be measured: warn and pass.
+bool skip_without_data() {
+  if (std::filesystem::exists(kLandmarks + "/manifest.csv")) return false;
+  WARN("real landmark data not found at " << kLandmarks << "; skipping");
+  SUCCEED();
+  return true;
+}
+
+std::vector<TrackMatrix> split(const std::string& name) {
+  std::vector<TrackMatrix> out;
+  for (const Track& t : data::load_dataset(kLandmarks, name)) out.push_back(t.frames);
+  return out;
+}
+
+// Computed once for all [slow] cases of this file.
+const std::vector<AnchorRow>& anchors() {
+  static const std::vector<AnchorRow> rows = [] {
+    auto r = compute_anchors(split("train"), split("test"));
+    std::cout << format_anchors(r);
+    return r;
+  }();
+  return rows;
+}
+
+const AnchorRow& anchor(const std::string& name) {
+  for (const AnchorRow& r : anchors())
+    if (r.name == name) return r;
+  throw std::runtime_error("no anchor " + name);
+}
+
+double fmd(const AnchorRow& r, int tau) {
+  for (const FmdScore& f : r.report.fmd)
+    if (f.tau == tau) return f.result.distance;
+  throw std::runtime_error("no FMD_" + std::to_string(tau));
+}
+
+const std::vector<int> kTaus{10, 20, 40};
+
+}  // namespace
+
+TEST_CASE("anchors: static vs real on FMD_20 and t-FMD (reduced suite)", "[metrics]") {
+  if (skip_without_data()) return;
+  SuiteConfig cfg;
+  cfg.fmd_taus = {20};
+  const auto train = split("train");
+  const MetricSuite suite = MetricSuite::fit(train, cfg);
+  const auto test = cut_windows(split("test"), 40, 20);
+  const auto real = cut_windows(train, 40, 40);
+  std::vector<TrackMatrix> still;
+  for (const TrackMatrix& w : real) still.push_back(static_anchor(w, 40));
+  const MetricReport good = suite.evaluate(test, real);
+  const MetricReport bad = suite.evaluate(test, still);
+  CHECK(bad.fmd.at(0).result.distance > 3 * good.fmd.at(0).result.distance);
+  CHECK(bad.tfmd.distance > 2 * good.tfmd.distance);
+  CHECK(bad.static_share == 1.0);
+  CHECK(good.static_share == 0.0);
+}
+
+TEST_CASE("anchors: real train vs real test scores best on the dynamics metrics", "[metrics][slow]") {
+  if (skip_without_data()) return;
+  const AnchorRow& real = anchor("real");
+  for (const char* name : {"static", "noise", "doubled"})
+    for (int tau : kTaus) CHECK(fmd(anchor(name), tau) > 1.5 * fmd(real, tau));
+  CHECK(real.report.speed_ratio > 0.8);
+  CHECK(real.report.speed_ratio < 1.25);
+  CHECK(real.report.static_share == 0.0);
+  CHECK(real.report.real_static_share == 0.0);
+  for (const FmdScore& f : real.report.fmd) CHECK(f.result.ridge_used == 0.0);
+}
+
+TEST_CASE("anchors: static is caught by FMD, t-FMD and the static share", "[metrics][slow]") {
+  if (skip_without_data()) return;
+  const AnchorRow& real = anchor("real");
+  const AnchorRow& still = anchor("static");
+  for (int tau : kTaus) CHECK(fmd(still, tau) > 3 * fmd(real, tau));
+  CHECK(still.report.tfmd.distance > 2 * real.report.tfmd.distance);
+  CHECK(still.report.static_share == 1.0);
+  CHECK(still.report.speed_ratio == 0.0);
+}
+
+TEST_CASE("anchors: noise velocities are caught by FMD and FLD drift", "[metrics][slow]") {
+  if (skip_without_data()) return;
+  const AnchorRow& real = anchor("real");
+  const AnchorRow& noise = anchor("noise");
+  for (int tau : kTaus) CHECK(fmd(noise, tau) > 2 * fmd(real, tau));
+  REQUIRE(noise.drift.size() == 10);
+  REQUIRE(real.drift.size() == 10);
+  CHECK(noise.drift.back().distance > 3 * noise.drift.front().distance);
+  CHECK(noise.drift.back().distance > 3 * real.drift.back().distance);
+  CHECK(noise.report.speed_ratio == Approx(1.0).epsilon(0.1));  // built at the real speed
+}
+
+TEST_CASE("anchors: doubled speed is caught by FMD and the speed ratio", "[metrics][slow]") {
+  if (skip_without_data()) return;
+  const AnchorRow& real = anchor("real");
+  const AnchorRow& doubled = anchor("doubled");
+  CHECK(fmd(doubled, 10) > 3 * fmd(real, 10));
+  for (int tau : kTaus) CHECK(fmd(doubled, tau) > 1.5 * fmd(real, tau));
+  CHECK(doubled.report.speed_ratio > 1.4);
+}
+
+TEST_CASE("anchors: reversed motion has exactly the real frames", "[metrics][slow]") {
+  if (skip_without_data()) return;
+  CHECK(anchor("reversed").report.fld.distance == Approx(anchor("real").report.fld.distance).epsilon(1e-9));
+}
