@@ -11,7 +11,11 @@
 #include "media/atomic_file.hpp"
 
 #ifdef SUHMO_HAVE_GIFLIB
+#include <fcntl.h>
 #include <gif_lib.h>
+#include <unistd.h>
+
+#include <cerrno>
 #endif
 
 namespace suhmo::media {
@@ -92,9 +96,16 @@ GifWriter::GifWriter(const std::string& path, int width, int height, int delay_c
     : impl_(std::make_unique<Impl>(path)), width_(width), height_(height), delay_cs_(delay_cs) {
   if (width <= 0 || height <= 0 || width > 65535 || height > 65535)
     throw std::invalid_argument("cannot write GIF " + path + ": bad size");
+  // Opened here rather than by EGifOpenFileName, which creates files with mode 0600: with
+  // 0666 the umask decides, as for the PNG outputs.
+  const int fd = ::open(impl_->file.temp_path().c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+  if (fd < 0) throw std::runtime_error("cannot write GIF " + path + ": " + std::strerror(errno));
   int err = 0;
-  impl_->gif = EGifOpenFileName(impl_->file.temp_path().c_str(), false, &err);
-  if (impl_->gif == nullptr) impl_->fail("cannot create file", err);
+  impl_->gif = EGifOpenFileHandle(fd, &err);  // owns fd from here on; EGifCloseFile closes it
+  if (impl_->gif == nullptr) {
+    ::close(fd);
+    impl_->fail("cannot create file", err);
+  }
   std::vector<GifColorType> colours(256);
   for (int i = 0; i < 256; ++i) colours[i] = {gif_palette()[i][0], gif_palette()[i][1], gif_palette()[i][2]};
   ColorMapObject* map = GifMakeMapObject(256, colours.data());

@@ -55,6 +55,7 @@ namespace {
 
 bool finite(Point2 p) { return std::isfinite(p.x) && std::isfinite(p.y); }
 
+// Distance from (px, py) to segment ab.
 double segment_distance(double px, double py, Point2 a, Point2 b) {
   const double dx = b.x - a.x, dy = b.y - a.y;
   const double len2 = dx * dx + dy * dy;
@@ -64,25 +65,30 @@ double segment_distance(double px, double py, Point2 a, Point2 b) {
   return std::sqrt(ex * ex + ey * ey);
 }
 
-// Distance-based coverage: 1 inside the stroke core, a 1-pixel linear ramp at its edge. Summed
-// across a line this gives ~width pixels per unit length for width >= 1.
-float coverage_from_distance(double d, double half_width) {
-  return static_cast<float>(std::clamp(half_width + 0.5 - d, 0.0, 1.0));
+// Coverage of a pixel centre at distance d from a stroke of half-width `half`. Measured along
+// the segment's minor axis (as in Xiaolin Wu's algorithm): `minor` = max(|dx|, |dy|) / length
+// converts a perpendicular distance into a vertical (x-major) or horizontal (y-major) one.
+// A 1-pixel linear ramp then sums to exactly width / minor per column (row), hence to
+// length x width along the line whatever its angle.
+float coverage_from_distance(double d, double half, double minor) {
+  return static_cast<float>(std::clamp((half - d) / minor + 0.5, 0.0, 1.0));
 }
 
-// Thin strokes (< 1 px) cannot be represented by a 1-px ramp: scale their coverage down so
+// Thin strokes (< 1 px) cannot be represented by a 1-px ramp: their coverage is scaled down so
 // the integrated ink stays proportional to the width.
 void accumulate_segment(std::vector<float>& cov, int w, int h, Point2 a, Point2 b, double line_width) {
   const double half = 0.5 * std::max(line_width, 1.0);
   const float thin = static_cast<float>(std::min(line_width, 1.0));
-  const double reach = half + 1.0;
+  const double len = std::hypot(b.x - a.x, b.y - a.y);
+  const double minor = len > 0 ? std::max(std::abs(b.x - a.x), std::abs(b.y - a.y)) / len : 1.0;
+  const double reach = half / minor + 1.0;
   const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a.x, b.x) - reach)));
   const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max(a.x, b.x) + reach)));
   const int y0 = std::max(0, static_cast<int>(std::floor(std::min(a.y, b.y) - reach)));
   const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max(a.y, b.y) + reach)));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) {
-      const float c = thin * coverage_from_distance(segment_distance(x, y, a, b), half);
+      const float c = thin * coverage_from_distance(segment_distance(x, y, a, b), half, minor);
       float& dst = cov[static_cast<size_t>(y) * w + x];
       dst = std::max(dst, c);
     }

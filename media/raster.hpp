@@ -2,9 +2,9 @@
 //
 // Two independent families live here:
 //  * Display drawing (anti-aliased): lines with a configurable width and point splats, using
-//    distance-based coverage (coverage = clamp(w/2 + 1/2 - d, 0, 1), d = distance from the pixel
-//    centre to the segment), which is a box-filtered approximation of the exact area coverage and
-//    integrates to ~length x width along a line. A face is drawn as one polyline per facial part
+//    distance-based coverage (a 1-pixel linear ramp at the stroke edge, with the distance taken
+//    along the line's minor axis as in Xiaolin Wu's algorithm), which integrates to
+//    length x width along a line at any angle. A face is drawn as one polyline per facial part
 //    in the authors' colour scheme (jaw green, brows orange, nose blue, eyes red, outer lip
 //    purple, inner lip pink; reference `imagify`). A Viewport maps landmark coordinates to pixels.
 //  * Metrics rasterisation (deterministic, binary dots, reference `fast_seq2img`, spec §7):
@@ -27,7 +27,7 @@ namespace suhmo::media {
 // Viewport: landmark coordinates -> pixel coordinates (pixel = (p - origin) * scale + offset)
 // ---------------------------------------------------------------------------------------------
 struct Box {
-  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // inclusive extent of the points
+  double x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // inclusive extent of the points; default: empty (invalid)
   bool valid() const { return x1 >= x0 && y1 >= y0; }
 };
 
