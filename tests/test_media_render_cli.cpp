@@ -81,11 +81,13 @@ TEST_CASE("suhmo render writes folders, contact sheets, GIFs and motion maps", "
     CHECK(s.height() == 80);
     CHECK(s.width() == 6 * 40);  // 12 frames, at most 10 columns: every 2nd frame
   }
+#ifdef SUHMO_HAVE_GIFLIB
   SECTION("GIF") {
     REQUIRE(run_suhmo("render --input " + npy + " --out " + (dir / "anim.gif").string() + " --size 32 --fps 20") == 0);
     CHECK(head_bytes(dir / "anim.gif", 6) == "GIF89a");
     CHECK(fs::file_size(dir / "anim.gif") > 200);
   }
+#endif
   SECTION("motion maps, both weightings, and frame/sample selection") {
     REQUIRE(run_suhmo("render --input " + npy + " --motion-map --out " + (dir / "mm.png").string() + " --size 40") == 0);
     CHECK(media::read_image((dir / "mm.png").string()).width() == 80);
@@ -99,7 +101,8 @@ TEST_CASE("suhmo render writes folders, contact sheets, GIFs and motion maps", "
     const std::vector<float> one = moving_faces(1, 3);
     data::write_npy((dir / "flat.npy").string(), {3, 136}, one.data());
     data::write_npy((dir / "face.npy").string(), {68, 2}, one.data());
-    CHECK(run_suhmo("render --input " + (dir / "flat.npy").string() + " --out " + (dir / "flat.gif").string() + " --size 32") == 0);
+    CHECK(run_suhmo("render --input " + (dir / "flat.npy").string() + " --out " + (dir / "flat").string() + " --size 32") == 0);
+    CHECK(count_files(dir / "flat", "frame_") == 3);
     CHECK(run_suhmo("render --input " + (dir / "face.npy").string() + " --out " + (dir / "face.png").string() + " --size 32") == 0);
     media::write_png((dir / "photo.png").string(), media::Image(80, 60, {0.3f, 0.3f, 0.3f}));
     REQUIRE(run_suhmo("render --input " + (dir / "face.npy").string() + " --background " + (dir / "photo.png").string() +

@@ -61,6 +61,13 @@ void store_frame(Extraction& ex, long row, const std::optional<FaceLandmarks>& f
 }
 
 // Shared by video and image: decode all (or max_frames) frames and landmark each.
+// Some containers repeat or lack timestamps; resampling needs strictly increasing ones, so a
+// non-increasing stamp is replaced by the previous one plus a nominal frame period.
+double monotonic_time(const std::vector<double>& previous, double t, double fps) {
+  if (previous.empty() || t > previous.back()) return t;
+  return previous.back() + (fps > 0 ? 1.0 / fps : 1.0 / kFps);
+}
+
 // `shared` may be null: then the model of `opt` is loaded (after opening the input, so a bad
 // input is reported before the slow ~100 MB model load).
 Extraction run(const std::string& path, const ExtractOptions& opt, long frame_limit, FaceLandmarker* shared) {
@@ -85,7 +92,7 @@ Extraction run(const std::string& path, const ExtractOptions& opt, long frame_li
   while ((frame_limit <= 0 || n < frame_limit) && decoder.next(frame)) {
     if (n >= ex.native.rows()) ex.native.conservativeResize(2 * ex.native.rows(), Eigen::NoChange);
     store_frame(ex, n, landmarker.detect(frame));
-    ex.times.push_back(frame.time);
+    ex.times.push_back(monotonic_time(ex.times, frame.time, decoder.fps()));
     ++n;
     bar.update(n, ex.report.missing.size());
   }
