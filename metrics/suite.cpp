@@ -84,7 +84,7 @@ std::vector<FrechetResult> MetricSuite::fld_drift(const std::vector<TrackMatrix>
     for (const TrackMatrix& g : generated)
       if (g.rows() >= start + block) blocks.emplace_back(g.middleRows(start, block));
     if (blocks.empty()) break;
-    // A single block of 40 frames is still enough frames for the frame covariance.
+    // FLD needs more frames than its 32 components: pass several sequences, not one.
     curve.push_back(fld_against(real_frames, blocks));
   }
   return curve;

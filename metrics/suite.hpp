@@ -11,7 +11,7 @@
 // Dimensions: the test split gives ~125 windows of 40 frames (stride 20) and ~2.8k frames. A
 // Fréchet distance between covariances estimated from N samples in k dimensions has a positive
 // bias growing like k² / N, so k is kept small: 32 components for FLD (frames are plentiful; 32
-// of 136 directions keep >95 % of the variance), 16 for the window metrics.
+// of 136 directions keep 99.9 % of the train variance), 16 for the window metrics.
 #pragma once
 
 #include <vector>
