@@ -22,9 +22,9 @@ Linear::Linear(ParamStore& store, const std::string& name, Index in, Index out, 
     fill_uniform(bias_.value(), bound, rng);
   }
   if (options.spectral_norm) {
-    u_ = Mat(1, out);
-    fill_normal(MatMap(u_.data(), 1, out), Real(1), rng);
-    u_ /= u_.norm() + Real(1e-12);
+    u_ = add_param("weight_u", 1, out);
+    fill_normal(u_.value(), Real(1), rng);
+    u_.value() /= u_.value().norm() + Real(1e-12);
   }
 }
 
@@ -34,15 +34,15 @@ Var Linear::effective_weight() {
   // One power iteration, only while training (gradients on), as PyTorch's training forward.
   ConstMatMap W(weight_.value().data(), out_, in_);
   Real* v = ad::tape().scratch(in_);
-  MatMap vm(v, 1, in_);
-  vm.noalias() = u_ * W;
+  MatMap vm(v, 1, in_), um = u_.value();
+  vm.noalias() = um * W;
   vm /= vm.norm() + Real(1e-12);
   if (ad::tape().grad_enabled()) {
-    u_.noalias() = vm * W.transpose();
-    u_ /= u_.norm() + Real(1e-12);
+    um.noalias() = vm * W.transpose();
+    um /= um.norm() + Real(1e-12);
   }
   Real* u = ad::tape().scratch(out_);
-  MatMap(u, 1, out_) = u_;
+  MatMap(u, 1, out_) = um;
   return spectral_normalize(w, u, v);
 }
 

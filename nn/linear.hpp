@@ -30,14 +30,16 @@ class Linear : public Module {
   Parameter weight() const { return weight_; }
   Parameter bias() const { return bias_; }
   bool spectral_norm() const { return options_.spectral_norm; }
-  /// The power-iteration vector u (persistent state, saved in checkpoints like PyTorch's weight_u).
-  Mat& spectral_u() { return u_; }
+  /// The power-iteration vector u (1,out). Like PyTorch's `weight_u` buffer it is state, not a
+  /// trained parameter: it lives in the store (so checkpoints carry it) but never gets a gradient,
+  /// so Adam leaves it unchanged.
+  MatMap spectral_u() { return u_.value(); }
 
  private:
   Index in_, out_;
   LinearOptions options_;
   Parameter weight_, bias_;
-  Mat u_;  // (1,out), only with spectral norm
+  Parameter u_;  // only with spectral norm
 };
 
 /// y = W / sigma with sigma = u^T W v, where u, v come from one power iteration (treated as

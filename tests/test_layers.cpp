@@ -50,6 +50,7 @@ void check_layer(const std::string& name, ParamStore& store, const std::vector<M
     std::string param;
     for (const ParamInfo& p : store.params())
       if (i >= p.offset && i < p.offset + static_cast<std::size_t>(p.rows * p.cols)) param = p.name;
+    if (param.ends_with("weight_u")) continue;  // spectral-norm state, not a parameter
     INFO(name << ": parameter " << param << " flat index " << i << " analytical " << analytic[i] << " numerical " << numeric);
     REQUIRE(std::abs(analytic[i] - numeric) <= 1e-5 + 1e-3 * std::abs(numeric));
   }
@@ -69,6 +70,12 @@ TEST_CASE("Linear, LayerNorm and MLP pass the gradient check", "[gradcheck][laye
     nn::Linear lin(store, "lin", 4, 3, rng, {true, nn::Init::KaimingNormal, true});
     // Spectral norm updates u on every training forward; freeze it by running the check under
     // a fixed u: the gradient treats u, v as constants, like PyTorch.
+    // The check differentiates with u and v held constant (as PyTorch does), so restore u
+    // before every evaluation; and u is state, not a parameter: it is excluded from the check.
+    {
+      TapeScope scope;  // converge u first, so the training forward's own iteration barely moves it
+      for (int i = 0; i < 200; ++i) lin.effective_weight();
+    }
     Mat u = lin.spectral_u();
     check_layer("Linear (spectral norm)", store, {test::randn(5, 4, rng)}, [&](auto& x) {
       lin.spectral_u() = u;

@@ -1,0 +1,289 @@
+// suhmo train: trains SUHMo (either variant, or a baseline/ablation) into a run directory, with
+// progress on the terminal, a CSV of every loss, atomic checkpoints, --resume, and a clean stop
+// on SIGINT/SIGTERM (checkpoint saved) or on a non-finite loss (last good checkpoint kept).
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "apps/run_dir.hpp"
+#include "data/atomic_file.hpp"
+#include "data/dataset.hpp"
+#include "data/synth.hpp"
+#include "models/trainer.hpp"
+
+namespace suhmo::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using models::ModelConfig;
+using models::TrainConfig;
+
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+/// The two presets. `paper` is the paper's setting (§4.1); `cpu` is sized so that 2 cores train
+/// a model that moves like the data in about half an hour (see docs/training.md).
+void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
+  if (preset == "paper") {
+    m.hidden = 1024;
+    m.embed = 1024;
+    m.embed_d = 128;
+    t.batch = 120;
+    t.lr_g = 2e-5;
+    t.lr_d = 1e-5;
+    t.lr_step = 60000;
+    t.lr_gamma = 0.1;
+    t.iters = 90000;
+  } else if (preset == "cpu") {
+    m.hidden = 128;
+    m.embed = 128;
+    m.embed_d = 64;
+    t.batch = 32;
+    t.lr_g = 2e-4;
+    t.lr_d = 1e-4;
+    t.iters = 3000;
+  } else {
+    throw UsageError("--preset must be 'cpu' or 'paper', got '" + preset + "'");
+  }
+}
+
+std::string format_duration(double seconds) {
+  int s = static_cast<int>(seconds + 0.5);
+  char buf[32];
+  if (s >= 3600)
+    std::snprintf(buf, sizeof buf, "%dh%02dm", s / 3600, s / 60 % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%dm%02ds", s / 60, s % 60);
+  return buf;
+}
+
+const char* kCsvHeader =
+    "iteration,observed,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_grad_norm,d_grad_norm,seconds\n";
+
+std::string csv_row(const models::StepStats& s, double seconds) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%lld,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
+                static_cast<long long>(s.iteration), s.observed, s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss,
+                s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_grad_norm, s.d_grad_norm, seconds);
+  return buf;
+}
+
+/// On resume the CSV keeps exactly the rows up to the checkpoint's iteration, so a resumed log
+/// equals an uninterrupted one.
+void truncate_csv(const std::string& path, std::int64_t iteration) {
+  std::ifstream in(path);
+  std::ostringstream kept;
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (header) {
+      kept << line << "\n";
+      header = false;
+      continue;
+    }
+    if (std::atoll(line.c_str()) <= iteration) kept << line << "\n";
+  }
+  if (header) kept << kCsvHeader;
+  data::write_file_atomic(path, kept.str());
+}
+
+void save(const std::string& run, const models::Trainer& trainer) {
+  nn::save_checkpoint(checkpoint_path(run), trainer.checkpoint());
+}
+
+int run_train(int argc, char** argv) {
+  cxxopts::Options opts(argv[0], "Train SUHMo. Without --data, trains on the built-in synthetic dataset.");
+  // clang-format off
+  opts.add_options()
+    ("data", "dataset folder (.npy tracks + optional manifest.csv); default: built-in synthetic data", cxxopts::value<std::string>())
+    ("split", "manifest split to train on", cxxopts::value<std::string>()->default_value("train"))
+    ("out", "run directory (checkpoint.bin, losses.csv)", cxxopts::value<std::string>())
+    ("resume", "continue the run in --out from its checkpoint")
+    ("preset", "cpu (default: 2-core sized) or paper (hidden 1024, batch 120, lr 2e-5/1e-5, decay x0.1 at 60k)", cxxopts::value<std::string>()->default_value("cpu"))
+    ("variant", "rnn or transformer", cxxopts::value<std::string>()->default_value("rnn"))
+    ("hidden", "LSTM hidden / MLP width", cxxopts::value<int>())
+    ("embed", "Transformer G embedding width", cxxopts::value<int>())
+    ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
+    ("batch", "sequences per step (even)", cxxopts::value<int>())
+    ("iters", "total iterations", cxxopts::value<long long>())
+    ("lr-g", "generator learning rate", cxxopts::value<double>())
+    ("lr-d", "discriminator learning rate", cxxopts::value<double>())
+    ("lr-step", "decay both learning rates every N iterations (0 = never)", cxxopts::value<long long>())
+    ("lr-gamma", "learning-rate decay factor", cxxopts::value<double>())
+    ("clip", "global gradient-norm clip (0 = off)", cxxopts::value<double>())
+    ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
+    ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
+    ("pred-len", "generated frames per training sequence", cxxopts::value<int>())
+    ("max-observed", "up to this many real frames before generating", cxxopts::value<int>())
+    ("windows", "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)", cxxopts::value<std::string>())
+    ("windows-per-step", "random windows per D evaluation", cxxopts::value<int>())
+    ("l2-only", "baseline: L2 loss only, no discriminators")
+    ("delta", "baseline: offsets from the first frame instead of velocities (rnn)")
+    ("one-sample-d", "ablation: the joint D is replaced by a second marginal D")
+    ("one-sample-g", "ablation: no pair mixing in the generator")
+    ("zero-init", "RNN G starts from a zero state instead of the learned initial state")
+    ("no-spectral-norm-d", "no spectral normalisation in the discriminators' MLPs")
+    ("spectral-norm-g", "spectral normalisation on the generator head too (authors' code)")
+    ("same-track-pairs", "pairs are two windows of the same track (default: random pairs)")
+    ("no-augment", "no rescale/translation/mirror augmentation")
+    ("centre-frames", "VoxCeleb2-style per-frame centring (removes head translation)")
+    ("seed", "random seed", cxxopts::value<unsigned long long>()->default_value("1"))
+    ("threads", "OpenMP threads (0 = OMP_NUM_THREADS or all cores)", cxxopts::value<int>()->default_value("0"))
+    ("checkpoint-every", "iterations between checkpoints", cxxopts::value<long long>()->default_value("200"))
+    ("time-budget", "stop (with a checkpoint) after this many seconds of training", cxxopts::value<double>()->default_value("0"))
+    ("quiet", "no progress lines")
+    ("h,help", "show this help");
+  // clang-format on
+  auto a = parse_strict(opts, argc, argv);
+  if (a.count("help")) {
+    std::printf("%s\n", opts.help().c_str());
+    return 0;
+  }
+  if (!a.count("out")) throw UsageError("--out RUNDIR is required");
+  const std::string run = a["out"].as<std::string>();
+  set_threads(a["threads"].as<int>());
+  const bool resume = a.count("resume") > 0;
+
+  ModelConfig m;
+  TrainConfig t;
+  if (resume) {
+    if (!fs::exists(checkpoint_path(run))) throw std::runtime_error(checkpoint_path(run) + ": nothing to resume (no checkpoint)");
+    nn::Checkpoint c = nn::load_checkpoint(checkpoint_path(run));
+    m = ModelConfig::parse(c.config);
+    auto it = c.extra.find("train_config");
+    if (it == c.extra.end()) throw nn::CheckpointError(checkpoint_path(run) + ": no training configuration");
+    t = TrainConfig::parse(it->second);
+    for (const char* flag : {"variant", "hidden", "embed", "embed-d", "batch", "lr-g", "lr-d", "windows", "pred-len", "max-observed"})
+      if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
+    if (a.count("iters")) t.iters = a["iters"].as<long long>();
+  } else {
+    if (fs::exists(checkpoint_path(run)))
+      throw UsageError(run + " already holds a run (checkpoint.bin); use --resume to continue it or another --out");
+    apply_preset(a["preset"].as<std::string>(), m, t);
+    try {
+      m.variant = models::parse_variant(a["variant"].as<std::string>());
+      if (a.count("windows")) m.windows = models::parse_window_mode(a["windows"].as<std::string>());
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+    if (a.count("hidden")) m.hidden = a["hidden"].as<int>();
+    if (a.count("embed")) m.embed = a["embed"].as<int>();
+    if (a.count("embed-d")) m.embed_d = a["embed-d"].as<int>();
+    if (a.count("pred-len")) m.pred_len = a["pred-len"].as<int>();
+    if (a.count("max-observed")) m.max_observed = a["max-observed"].as<int>();
+    if (a.count("windows-per-step")) m.windows_per_step = a["windows-per-step"].as<int>();
+    m.adversarial = !a.count("l2-only");
+    m.delta = a.count("delta") > 0;
+    m.joint_d = !a.count("one-sample-d");
+    m.pair_g = !a.count("one-sample-g");
+    m.learned_init = !a.count("zero-init");
+    m.spectral_norm_d = !a.count("no-spectral-norm-d");
+    m.spectral_norm_g = a.count("spectral-norm-g") > 0;
+    if (a.count("batch")) t.batch = a["batch"].as<int>();
+    if (a.count("iters")) t.iters = a["iters"].as<long long>();
+    if (a.count("lr-g")) t.lr_g = a["lr-g"].as<double>();
+    if (a.count("lr-d")) t.lr_d = a["lr-d"].as<double>();
+    if (a.count("lr-step")) t.lr_step = a["lr-step"].as<long long>();
+    if (a.count("lr-gamma")) t.lr_gamma = a["lr-gamma"].as<double>();
+    if (a.count("clip")) t.clip = a["clip"].as<double>();
+    if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
+    if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
+    t.same_track_pairs = a.count("same-track-pairs") > 0;
+    t.augment = !a.count("no-augment");
+    t.centre_frames = a.count("centre-frames") > 0;
+    t.seed = a["seed"].as<unsigned long long>();
+  }
+  try {
+    m.validate();
+    t.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const long long every = a["checkpoint-every"].as<long long>();
+  require_range<long long>("checkpoint-every", every, 1, 1000000000);
+  const double budget = a["time-budget"].as<double>();
+  if (budget < 0) throw UsageError("--time-budget must be >= 0");
+
+  fs::create_directories(run);
+  std::string data_dir, split = a["split"].as<std::string>();
+  if (a.count("data")) {
+    data_dir = a["data"].as<std::string>();
+  } else {
+    data_dir = synth_data_path(run);
+    if (!fs::exists(data_dir + "/manifest.csv")) {
+      data::SynthSummary s = data::write_synthetic_dataset(data_dir, data::SynthOptions{});
+      std::printf("built-in synthetic data: %d clips of %d frames in %s\n", s.clips, s.frames, data_dir.c_str());
+    }
+  }
+  std::vector<Track> tracks = data::load_dataset(data_dir, split);
+  models::Trainer trainer(m, t, std::move(tracks));
+  if (resume) {
+    trainer.restore(nn::load_checkpoint(checkpoint_path(run)));
+    truncate_csv(losses_path(run), trainer.iteration());
+    std::printf("resuming %s at iteration %lld of %lld\n", run.c_str(), static_cast<long long>(trainer.iteration()),
+                static_cast<long long>(t.iters));
+  } else {
+    data::write_file_atomic(losses_path(run), kCsvHeader);
+    save(run, trainer);  // iteration 0: a run directory always holds a loadable checkpoint
+  }
+  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s]\n",
+              models::to_string(m.variant), m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "",
+              m.joint_d ? "" : ", one-sample D", m.pair_g ? "" : ", one-sample G", m.hidden, t.batch,
+              static_cast<long long>(t.iters), data_dir.c_str(), split.c_str());
+
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  std::ofstream csv(losses_path(run), std::ios::app);
+  const bool tty = isatty(fileno(stdout));
+  const bool quiet = a.count("quiet") > 0;
+  const auto start = std::chrono::steady_clock::now();
+  const std::int64_t first = trainer.iteration();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  while (trainer.iteration() < t.iters) {
+    models::StepStats s = trainer.step();
+    if (!s.finite()) {
+      std::fprintf(stderr, "%s: error: non-finite loss at iteration %lld (D %g, G %g); stopped, the last good checkpoint "
+                   "(iteration %lld) is kept in %s\n", argv[0], static_cast<long long>(s.iteration), s.d_loss, s.g_loss,
+                   static_cast<long long>((s.iteration - 1) / every * every), checkpoint_path(run).c_str());
+      return 1;
+    }
+    csv << csv_row(s, elapsed());
+    const std::int64_t done = trainer.iteration() - first;
+    const bool last = trainer.iteration() == t.iters;
+    if (trainer.iteration() % every == 0 || last) {
+      csv.flush();
+      save(run, trainer);
+    }
+    if (!quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
+      double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
+      std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
+                  tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(t.iters), rate,
+                  format_duration(static_cast<double>(t.iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(),
+                  s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
+      std::fflush(stdout);
+    }
+    if (g_stop_signal != 0 || (budget > 0 && elapsed() >= budget)) {
+      csv.flush();
+      save(run, trainer);
+      bool signalled = g_stop_signal != 0;
+      std::printf("\n%s at iteration %lld; checkpoint saved in %s (continue with --resume)\n",
+                  signalled ? "interrupted" : "time budget reached", static_cast<long long>(trainer.iteration()), run.c_str());
+      return signalled ? 128 + g_stop_signal : 0;
+    }
+  }
+  std::printf("%sdone: %lld iterations in %s; model in %s\n", tty && !quiet ? "\n" : "", static_cast<long long>(trainer.iteration()),
+              format_duration(elapsed()).c_str(), run.c_str());
+  return 0;
+}
+
+}  // namespace
+
+SUHMO_COMMAND("train", "train SUHMo (or a baseline/ablation) into a run directory", run_train);
+
+}  // namespace suhmo::cli

@@ -1,0 +1,52 @@
+// The configuration of a SUHMo model: architecture, ablation switches and the discriminator's
+// window distribution. Saved in every checkpoint (as key=value text) so a run directory fully
+// describes its model.
+#pragma once
+
+#include <string>
+
+#include "autograd/real.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+enum class Variant { Rnn, Transformer };
+enum class WindowMode {
+  Random,  ///< paper eq. 3: tau ~ U{min_window..L}, t ~ U{0..L-tau}, a few draws per step (default)
+  Grid,    ///< the authors' code: every window of tau in {5,10,20,40}, stride tau/2, equal weight per scale
+  Full,    ///< no multi-scale: one window covering the whole sequence (ablation)
+};
+
+struct ModelConfig {
+  Variant variant = Variant::Rnn;
+  int hidden = 256;         ///< LSTM hidden size (G and sequence Ds), MLP and feed-forward width
+  int embed = 256;          ///< Transformer G embedding width (paper: 1024)
+  int embed_d = 128;        ///< Transformer D embedding width (paper: 128)
+  int pred_len = 40;        ///< frames generated per training sequence
+  int max_observed = 5;     ///< training gives 1..max_observed real frames before generating (paper: "up to 5")
+  bool learned_init = true; ///< RNN G: initial [h|c] from an MLP of the first frame (code), else zeros
+  bool pair_g = true;       ///< pair mixing in G (batch-pool / batch-cross attention); false = one-sample G
+  bool joint_d = true;      ///< joint pair D; false = one-sample D (a second marginal D instead)
+  bool delta = false;       ///< delta-based G baseline: offsets from the first frame instead of velocities
+  bool adversarial = true;  ///< false = L2-only baseline (no discriminators trained or used)
+  bool spectral_norm_d = true;   ///< spectral norm on the D MLP Linears (authors' code); keeps D from extrapolating
+  bool spectral_norm_g = false;  ///< spectral norm on the G head (authors' code); off: it undoes the quiet start
+  bool positional_encoding_d = false;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  WindowMode windows = WindowMode::Random;
+  int windows_per_step = 2;  ///< Random mode: window draws per D evaluation
+  int min_window = 5;        ///< shortest window (paper grid starts at 5)
+
+  /// key=value lines; parse() accepts exactly what to_text() writes.
+  std::string to_text() const;
+  static ModelConfig parse(const std::string& text);
+  /// Throws std::invalid_argument naming the field when a value is out of range.
+  void validate() const;
+};
+
+const char* to_string(Variant v);
+const char* to_string(WindowMode w);
+Variant parse_variant(const std::string& s);
+WindowMode parse_window_mode(const std::string& s);
+
+}  // namespace models
+SUHMO_END

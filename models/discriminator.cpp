@@ -1,0 +1,148 @@
+#include "models/discriminator.hpp"
+
+#include <algorithm>
+
+#include "autograd/ops.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+std::vector<Var> sequence_features(const std::vector<Var>& x) {
+  ad::check_shape(x.size() >= 3, "sequence_features", "needs two history frames and at least one frame");
+  std::vector<Var> features;
+  Var v_prev = ad::sub(x[1], x[0]);
+  for (std::size_t t = 2; t < x.size(); ++t) {
+    Var v = ad::sub(x[t], x[t - 1]);
+    features.push_back(ad::concat_cols({x[t], v, ad::sub(v, v_prev)}));
+    v_prev = v;
+  }
+  return features;
+}
+
+namespace {
+int uniform_int(nn::Rng& rng, int lo, int hi) {  // inclusive; portable (no std distribution)
+  return lo + static_cast<int>(rng() % static_cast<std::uint64_t>(hi - lo + 1));
+}
+}  // namespace
+
+std::vector<Window> draw_windows(const ModelConfig& c, int length, nn::Rng& rng) {
+  std::vector<Window> w;
+  switch (c.windows) {
+    case WindowMode::Full:
+      w.push_back({0, length, Real(1)});
+      break;
+    case WindowMode::Random:
+      for (int i = 0; i < c.windows_per_step; ++i) {
+        int tau = uniform_int(rng, std::min(c.min_window, length), length);
+        w.push_back({uniform_int(rng, 0, length - tau), tau, Real(1) / static_cast<Real>(c.windows_per_step)});
+      }
+      break;
+    case WindowMode::Grid: {
+      // The authors' grid: every window of each scale, stride tau/2, equal weight per scale.
+      std::vector<int> scales;
+      for (int tau : {5, 10, 20, 40})
+        if (tau <= length) scales.push_back(tau);
+      if (scales.empty()) scales.push_back(length);
+      for (int tau : scales) {
+        int stride = std::max(1, tau / 2);
+        std::vector<int> starts;
+        for (int t = 0; t + tau <= length; t += stride) starts.push_back(t);
+        for (int t : starts)
+          w.push_back({t, tau, Real(1) / static_cast<Real>(scales.size() * starts.size())});
+      }
+      break;
+    }
+  }
+  return w;
+}
+
+SequenceDiscriminator::SequenceDiscriminator(ad::ParamStore& store, const std::string& name, const ModelConfig& c,
+                                             bool joint, nn::Rng& rng)
+    : Module(store, name), config_(c), joint_(joint) {
+  const Index H = c.hidden;
+  if (c.variant == Variant::Rnn) {
+    lstm_ = std::make_unique<nn::LSTM>(store, child("lstm"), kFeatureDim, H, rng);
+    head_ = std::make_unique<nn::MLP>(store, child("head"), std::vector<Index>{H, H, 1}, rng,
+                                      nn::MLPOptions{false, Real(0.2), nn::Init::TorchDefault, c.spectral_norm_d});
+  } else {
+    const Index E = c.embed_d;
+    embed_ = std::make_unique<nn::Linear>(store, child("embed"), kFeatureDim, E, rng);
+    attention_ = std::make_unique<nn::Attention>(store, child("attention"), E, rng);
+    ln_att_ = std::make_unique<nn::LayerNorm>(store, child("ln_attention"), E);
+    ln_ff_ = std::make_unique<nn::LayerNorm>(store, child("ln_ff"), E);
+    ff_ = std::make_unique<nn::MLP>(store, child("ff"), std::vector<Index>{E, H, E}, rng,
+                                    nn::MLPOptions{false, Real(0.2), nn::Init::TorchDefault, false});
+    class_token_ = add_param("class_token", 1, E);
+    nn::fill_normal(class_token_.value(), Real(0.1), rng);
+    head_ = std::make_unique<nn::MLP>(store, child("head"), std::vector<Index>{E, H, 1}, rng,
+                                      nn::MLPOptions{true, Real(0.2), nn::Init::TorchDefault, false});
+  }
+}
+
+Var SequenceDiscriminator::score(const std::vector<Var>& features, const Window& w) {
+  ad::check_shape(w.start >= 0 && w.length >= 1 && w.start + w.length <= static_cast<int>(features.size()),
+                  "SequenceDiscriminator", "window outside the sequence");
+  std::vector<Var> frames(features.begin() + w.start, features.begin() + w.start + w.length);
+  Var time_major = ad::concat_rows(frames);  // (tau*B, 408), row t*B + b
+  const Index B = features[0].rows();
+  return config_.variant == Variant::Rnn ? score_rnn(time_major, w.length, B) : score_transformer(time_major, w.length, B);
+}
+
+Var SequenceDiscriminator::score_rnn(Var x, Index steps, Index batch) {
+  Var h = nn::lstm_hidden(lstm_->run(x, steps, lstm_->zero_state(batch)));
+  return (*head_)(joint_ ? ad::pair_reduce(h) : h);  // joint: batch-pool of the pair's encodings
+}
+
+Var SequenceDiscriminator::score_transformer(Var x, Index steps, Index batch) {
+  const Index T = steps + 1;  // class token first
+  Var e = (*embed_)(x);       // (steps*B, E) time-major
+  // Batch-major with the class token in front: row b*T + 0 is the token, b*T + 1 + t frame t.
+  Var with_token = ad::concat_rows({e, class_token_.var()});
+  Index* index = ad::tape().scratch_array<Index>(static_cast<std::size_t>(batch * T));
+  for (Index b = 0; b < batch; ++b) {
+    index[b * T] = steps * batch;
+    for (Index t = 0; t < steps; ++t) index[b * T + 1 + t] = t * batch + b;
+  }
+  Var z = ad::gather_rows(with_token, index, batch * T);
+  if (config_.positional_encoding_d) {
+    Mat pe = nn::sinusoidal_encoding(T, config_.embed_d, Real(1000), Real(0.02)).replicate(batch, 1);
+    z = ad::add(z, ad::tape().constant(pe));
+  }
+  Var s = (*ln_att_)(ad::add(z, (*attention_)(z, z, batch, /*causal=*/false)));
+  Index groups = batch;
+  if (joint_) {
+    // Late pool (paper Fig. 2): max over the pair, step by step, after self-attention.
+    Index* interleave = ad::tape().scratch_array<Index>(static_cast<std::size_t>(batch * T));
+    for (Index k = 0; k < batch / 2; ++k)
+      for (Index t = 0; t < T; ++t)
+        for (Index m = 0; m < 2; ++m) interleave[(k * T + t) * 2 + m] = (2 * k + m) * T + t;
+    s = ad::pair_reduce(ad::gather_rows(s, interleave, batch * T));  // (B/2*T, E)
+    groups = batch / 2;
+  }
+  Var y = (*ln_ff_)(ad::add(s, (*ff_)(s)));
+  Index* tokens = ad::tape().scratch_array<Index>(static_cast<std::size_t>(groups));
+  for (Index g = 0; g < groups; ++g) tokens[g] = g * T;
+  return (*head_)(ad::gather_rows(y, tokens, groups));
+}
+
+Discriminators::Discriminators(const ModelConfig& c, nn::Rng& rng)
+    : config_(c),
+      frame_(store_, "frame", {kFeatureDim, c.hidden, c.hidden, 1}, rng, {false, Real(0.2), nn::Init::KaimingNormal, c.spectral_norm_d}),
+      marginal_(store_, "marginal", c, false, rng),
+      joint_(store_, c.joint_d ? "joint" : "marginal2", c, c.joint_d, rng) {}
+
+Scores Discriminators::score(const std::vector<Var>& features, int first_generated, const std::vector<Window>& windows) {
+  Scores s;
+  std::vector<Var> generated(features.begin() + first_generated, features.end());
+  s.frame = frame_(ad::concat_rows(generated));
+  for (const Window& w : windows) {
+    Var m = ad::scale(marginal_.score(features, w), w.weight);
+    Var j = ad::scale(joint_.score(features, w), w.weight);
+    s.marginal = s.marginal.defined() ? ad::add(s.marginal, m) : m;
+    s.joint = s.joint.defined() ? ad::add(s.joint, j) : j;
+  }
+  return s;
+}
+
+}  // namespace models
+SUHMO_END

@@ -1,0 +1,142 @@
+#include "models/generator.hpp"
+
+#include "autograd/ops.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+namespace {
+nn::MLPOptions head_options(const ModelConfig& c, Real slope) {
+  // The authors' G head: Linear -> LayerNorm -> LeakyReLU per hidden layer, Kaiming-normal init.
+  return {true, slope, nn::Init::KaimingNormal, c.spectral_norm_g};
+}
+
+/// Scales the head's output layer down so an untrained G starts almost still: with unit-scale
+/// LayerNorm features, a default-initialised output layer predicts velocities of order 1 (the
+/// face's size) per frame, and the first steps of training are spent undoing an explosion.
+void start_quiet(nn::MLP& head) {
+  head.linears().back().weight().value() *= Real(0.01);
+  head.linears().back().bias().value().setZero();
+}
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// RNN
+// ---------------------------------------------------------------------------------------------
+RnnGenerator::RnnGenerator(const ModelConfig& c, nn::Rng& rng)
+    : config_(c),
+      init_(store_, "init", {2 * kFrameDim, 2 * c.hidden, 2 * c.hidden}, rng, {false, 0, nn::Init::TorchDefault, false}),
+      lstm_(store_, "lstm", 2 * kFrameDim + (c.pair_g ? c.hidden : 0), c.hidden, rng),
+      head_(store_, "head", {c.hidden + 2 * kFrameDim, c.hidden, c.hidden, kFrameDim}, rng, head_options(c, Real(0.01))) {
+  start_quiet(head_);
+}
+
+void RnnGenerator::begin(Var x0, Var v0) {
+  state_kept_ = false;
+  x0_ = x0;
+  if (config_.learned_init) {
+    // The authors' MLP_init is Linear -> ReLU -> Linear; LeakyReLU with slope 0 is exactly ReLU.
+    state_ = init_(ad::concat_cols({x0, v0}));
+  } else {
+    state_ = lstm_.zero_state(x0.rows());
+  }
+}
+
+Var RnnGenerator::step(Var x, Var v) {
+  if (state_kept_) {
+    state_ = ad::tape().constant(kept_state_);
+    x0_ = ad::tape().constant(kept_x0_);
+    state_kept_ = false;
+  }
+  Var a = config_.delta ? ad::sub(x, x0_) : x;
+  Var b = config_.delta ? x0_ : v;
+  std::vector<Var> input = {a, b};
+  if (config_.pair_g) input.push_back(ad::pair_max(nn::lstm_hidden(state_)));
+  state_ = lstm_.step(ad::concat_cols(input), state_);
+  Var out = head_(ad::concat_cols({nn::lstm_hidden(state_), a, b}));
+  return config_.delta ? ad::add(x0_, out) : ad::add(x, out);
+}
+
+void RnnGenerator::keep_state_off_tape() {
+  kept_state_ = state_.val();
+  kept_x0_ = x0_.val();
+  state_kept_ = true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Transformer
+// ---------------------------------------------------------------------------------------------
+TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
+    : config_(c),
+      embed_(store_, "embed", 2 * kFrameDim, c.embed, rng),
+      self_att_(store_, "self_attention", c.embed, rng),
+      cross_att_(store_, "cross_attention", c.embed, rng),
+      ln_self_(store_, "ln_self", c.embed),
+      ln_cross_(store_, "ln_cross", c.embed),
+      ln_ff_(store_, "ln_ff", c.embed),
+      ff_(store_, "ff", {c.embed, c.hidden, c.embed}, rng, {false, Real(0.2), nn::Init::TorchDefault, false}),
+      head_(store_, "head", {c.embed, c.hidden, kFrameDim}, rng, {true, Real(0.2), nn::Init::TorchDefault, false}) {
+  start_quiet(head_);
+}
+
+void TransformerGenerator::begin(Var x0, Var) {
+  for (Memory* m : {&self_memory_, &cross_memory_}) {
+    m->keys.clear();
+    m->values.clear();
+    m->cache.reset(x0.rows(), config_.embed);
+  }
+}
+
+Var TransformerGenerator::attend(nn::Attention& att, Var query_from, Var keys_from, Memory& memory) {
+  if (!ad::tape().grad_enabled()) return att.decode(query_from, keys_from, memory.cache);
+  // Training: this step's projected key and value join the memory on the tape, and the query
+  // attends to all of them (every stored step is in the past, so no mask is needed).
+  const Index B = query_from.rows();
+  memory.keys.push_back(att.key(keys_from));
+  memory.values.push_back(att.value(keys_from));
+  const Index t = static_cast<Index>(memory.keys.size());
+  Index* index = ad::tape().scratch_array<Index>(static_cast<std::size_t>(t * B));
+  for (Index b = 0; b < B; ++b)
+    for (Index s = 0; s < t; ++s) index[b * t + s] = s * B + b;  // time-major -> batch-major
+  Var k = ad::gather_rows(ad::concat_rows(memory.keys), index, t * B);
+  Var v = ad::gather_rows(ad::concat_rows(memory.values), index, t * B);
+  return att.attend_projected(att.query(query_from), k, v, B, /*causal=*/false);
+}
+
+Var TransformerGenerator::step(Var x, Var v) {
+  Var z = embed_(ad::concat_cols({x, v}));
+  Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
+  if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
+  Var y = ln_ff_(ad::add(s, ff_(s)));
+  return ad::add(x, head_(y));
+}
+
+std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng) {
+  if (config.variant == Variant::Rnn) return std::make_unique<RnnGenerator>(config, rng);
+  return std::make_unique<TransformerGenerator>(config, rng);
+}
+
+Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon) {
+  ad::check_shape(!observed.empty(), "rollout", "needs at least one observed frame");
+  Rollout r;
+  r.positions = observed;
+  g.begin(observed[0], v0);
+  Var x = observed[0], v = v0;
+  const std::size_t total = observed.size() + static_cast<std::size_t>(horizon);
+  for (std::size_t t = 0; t + 1 < total; ++t) {
+    Var next = g.step(x, v);
+    if (t + 1 < observed.size()) {
+      r.reconstruction.push_back(next);
+      v = ad::sub(observed[t + 1], observed[t]);  // teacher forcing: the real next frame
+      x = observed[t + 1];
+    } else {
+      v = ad::sub(next, x);
+      x = next;
+      r.positions.push_back(next);
+    }
+  }
+  return r;
+}
+
+}  // namespace models
+SUHMO_END

@@ -1,0 +1,102 @@
+// SUHMo generators (paper §3.1, §3.5): autoregressive, x_t = x_{t-1} + G(x_{0:t-1}), producing
+// B sequences at once where rows 2k and 2k+1 are a pair that see each other.
+//
+// A generator is driven one frame at a time: begin() with the first frame of every sequence,
+// then step() with the current frame (position and velocity) returns the next position. The
+// same code trains (on the tape, teacher-forced through the observed frames) and generates
+// (under NoGrad, where recurrent state lives outside the tape so each frame's tape can be
+// discarded; see keep_state_off_tape()).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "models/config.hpp"
+#include "nn/attention.hpp"
+#include "nn/layers.hpp"
+#include "nn/lstm.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+using ad::Var;
+constexpr Index kFrameDim = 136;      // 68 landmarks x (x, y)
+constexpr Index kFeatureDim = 3 * kFrameDim;  // [position | velocity | acceleration]
+
+class Generator {
+ public:
+  virtual ~Generator() = default;
+  /// Starts B sequences from their first frame: x0, v0 (B,136).
+  virtual void begin(Var x0, Var v0) = 0;
+  /// Feeds frame t (position x, velocity v; (B,136)) and returns the position of frame t+1.
+  virtual Var step(Var x, Var v) = 0;
+  /// Copies the recurrent state out of the tape, so that the caller may rewind the tape before
+  /// the next step (generation of long sequences in constant memory). NoGrad only.
+  virtual void keep_state_off_tape() = 0;
+  virtual ad::ParamStore& params() = 0;
+};
+
+/// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned
+/// initial state MLP([x0, v0]) -> [h0 | c0]; head MLP([h, x, v]) -> velocity (delta: offset).
+class RnnGenerator final : public Generator {
+ public:
+  RnnGenerator(const ModelConfig& config, nn::Rng& rng);
+  void begin(Var x0, Var v0) override;
+  Var step(Var x, Var v) override;
+  void keep_state_off_tape() override;
+  ad::ParamStore& params() override { return store_; }
+
+ private:
+  ModelConfig config_;
+  ad::ParamStore store_;
+  nn::MLP init_;
+  nn::LSTM lstm_;
+  nn::MLP head_;
+  Var state_, x0_;
+  Mat kept_state_, kept_x0_;
+  bool state_kept_ = false;
+};
+
+/// Transformer generator: embedding, causal self-attention, batch-cross attention to the
+/// partner (keys from the partner's post-self-attention states), feed-forward, post-LayerNorm,
+/// no positional encoding; head MLP -> velocity. Decoding uses key/value memories: on the tape
+/// for training (differentiable), KV caches for generation (O(t) per frame).
+class TransformerGenerator final : public Generator {
+ public:
+  TransformerGenerator(const ModelConfig& config, nn::Rng& rng);
+  void begin(Var x0, Var v0) override;
+  Var step(Var x, Var v) override;
+  void keep_state_off_tape() override {}  // caches already live off the tape
+  ad::ParamStore& params() override { return store_; }
+
+ private:
+  struct Memory {  // keys/values of past steps of one attention layer
+    std::vector<Var> keys, values;  // training: per-step (B,d) tape nodes
+    nn::KVCache cache;              // generation
+  };
+  Var attend(nn::Attention& att, Var query_from, Var keys_from, Memory& memory);
+
+  ModelConfig config_;
+  ad::ParamStore store_;
+  nn::Linear embed_;
+  nn::Attention self_att_, cross_att_;
+  nn::LayerNorm ln_self_, ln_cross_, ln_ff_;
+  nn::MLP ff_;
+  nn::MLP head_;
+  Memory self_memory_, cross_memory_;
+};
+
+std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng);
+
+/// Runs G over `observed` real frames (positions, (B,136) each; velocity of frame 0 is `v0`),
+/// teacher-forced, then `horizon` generated frames. Returns every position from frame 0 on:
+/// observed.size() + horizon entries, the first observed.size() being the real frames and the
+/// predictions of observed frames 1.. (the reconstruction) returned separately.
+struct Rollout {
+  std::vector<Var> positions;       // frames 0 .. obs+horizon-1 (observed frames are the real ones)
+  std::vector<Var> reconstruction;  // G's predictions of observed frames 1 .. obs-1
+};
+Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon);
+
+}  // namespace models
+SUHMO_END

@@ -1,0 +1,263 @@
+#include "models/trainer.hpp"
+
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include "autograd/ops.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+// ---------------------------------------------------------------------------------------------
+// TrainConfig
+// ---------------------------------------------------------------------------------------------
+std::string TrainConfig::to_text() const {
+  std::ostringstream o;
+  o.precision(17);
+  o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
+    << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
+    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nsame_track_pairs=" << same_track_pairs
+    << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
+    << "\n";
+  return o.str();
+}
+
+TrainConfig TrainConfig::parse(const std::string& text) {
+  std::map<std::string, std::string> kv;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    auto eq = line.find('=');
+    if (eq != std::string::npos) kv[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  auto num = [&](const char* key) {
+    auto it = kv.find(key);
+    if (it == kv.end()) throw std::invalid_argument(std::string("train config: missing key '") + key + "'");
+    try {
+      return std::stod(it->second);
+    } catch (const std::exception&) {
+      throw std::invalid_argument(std::string("train config: '") + key + "' is not a number");
+    }
+  };
+  TrainConfig c;
+  c.batch = static_cast<int>(num("batch"));
+  c.iters = static_cast<std::int64_t>(num("iters"));
+  c.lr_g = num("lr_g");
+  c.lr_d = num("lr_d");
+  c.beta1 = num("beta1");
+  c.beta2 = num("beta2");
+  c.lr_step = static_cast<std::int64_t>(num("lr_step"));
+  c.lr_gamma = num("lr_gamma");
+  c.clip = num("clip");
+  c.lambda_l2 = num("lambda_l2");
+  c.lambda_rec = num("lambda_rec");
+  c.same_track_pairs = num("same_track_pairs") != 0;
+  c.augment = num("augment") != 0;
+  c.centre_frames = num("centre_frames") != 0;
+  c.smoothing = static_cast<int>(num("smoothing"));
+  c.seed = static_cast<std::uint64_t>(num("seed"));
+  c.validate();
+  return c;
+}
+
+void TrainConfig::validate() const {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument(what);
+  };
+  require(batch >= 2 && batch % 2 == 0 && batch <= 4096, "--batch must be even and in [2, 4096] (pairs of sequences), got " + std::to_string(batch));
+  require(iters >= 1, "--iters must be at least 1");
+  require(lr_g > 0 && lr_g < 1 && lr_d > 0 && lr_d < 1, "--lr-g and --lr-d must be in (0, 1)");
+  require(beta1 >= 0 && beta1 < 1 && beta2 >= 0 && beta2 < 1, "Adam betas must be in [0, 1)");
+  require(lr_step >= 0 && lr_gamma > 0 && lr_gamma <= 1, "--lr-step must be >= 0 and --lr-gamma in (0, 1]");
+  require(clip >= 0, "--clip must be >= 0");
+  require(lambda_l2 >= 0 && lambda_rec >= 0, "--lambda-l2 and --lambda-rec must be >= 0");
+  require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
+}
+
+bool StepStats::finite() const {
+  for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_grad_norm, d_grad_norm})
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Trainer
+// ---------------------------------------------------------------------------------------------
+namespace {
+data::SamplerOptions sampler_options(const ModelConfig& m, const TrainConfig& t) {
+  data::SamplerOptions o;
+  o.obs_len = 2 + m.max_observed;  // two history frames define the first frame's derivatives
+  o.pred_len = m.pred_len;
+  o.smoothing = t.smoothing;
+  o.normalisation = t.centre_frames ? data::Normalisation::kPerFrameCentred : data::Normalisation::kWindow;
+  o.pairs = t.same_track_pairs ? data::PairMode::kSameTrack : data::PairMode::kRandom;
+  o.augment = t.augment;
+  return o;
+}
+
+std::string rng_text(const std::mt19937_64& rng) {
+  std::ostringstream o;
+  o << rng;
+  return o.str();
+}
+void rng_from_text(std::mt19937_64& rng, const std::string& text) {
+  std::istringstream in(text);
+  in >> rng;
+  if (!in) throw nn::CheckpointError("checkpoint: corrupt random-generator state");
+}
+}  // namespace
+
+Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks)
+    : model_(model),
+      train_(train),
+      rng_(train.seed),
+      sampler_(std::move(tracks), sampler_options(model, train)),
+      data_rng_(train.seed ^ 0x9E3779B97F4A7C15ULL) {
+  model_.validate();
+  train_.validate();
+  generator_ = make_generator(model_, rng_);
+  discriminators_ = std::make_unique<Discriminators>(model_, rng_);
+  adam_g_ = std::make_unique<nn::Adam>(generator_->params(), nn::AdamOptions{train.lr_g, train.beta1, train.beta2, 1e-8});
+  adam_d_ = std::make_unique<nn::Adam>(discriminators_->params(), nn::AdamOptions{train.lr_d, train.beta1, train.beta2, 1e-8});
+}
+
+Trainer::RealBatch Trainer::draw_batch() {
+  // Windows hold 2 history + max_observed + pred_len frames; this step observes k of them, so
+  // its sequence starts max_observed - k frames in (the paper: "up to 5 observed frames").
+  std::vector<TrackMatrix> windows = sampler_.sample(train_.batch, data_rng_);
+  const int k = 1 + static_cast<int>(data::uniform_index(data_rng_, static_cast<std::uint64_t>(model_.max_observed)));
+  const int first = model_.max_observed - k;
+  const int frames = 2 + k + model_.pred_len;
+  RealBatch batch{{}, k};
+  for (int t = 0; t < frames; ++t) {
+    MatMap x = ad::tape().new_value(train_.batch, kFrameDim);
+    for (int b = 0; b < train_.batch; ++b) x.row(b) = windows[b].row(first + t).cast<Real>();
+    batch.positions.push_back(ad::tape().constant(x));
+  }
+  return batch;
+}
+
+double Trainer::discriminator_step(StepStats& stats) {
+  ad::tape().clear();
+  RealBatch real = draw_batch();
+  const int k = real.observed;
+  std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
+  std::vector<Var> fake_positions(real.positions.begin(), real.positions.begin() + 2);
+  {
+    ad::NoGrad no_grad;  // the D step does not differentiate through G
+    Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len);
+    fake_positions.insert(fake_positions.end(), r.positions.begin(), r.positions.end());
+  }
+  std::vector<Var> real_features = sequence_features(real.positions);
+  std::vector<Var> fake_features = sequence_features(fake_positions);
+  std::vector<Window> windows = draw_windows(model_, static_cast<int>(real_features.size()), rng_);
+  discriminators_->params().zero_grad();
+  Scores sr = discriminators_->score(real_features, k, windows);
+  Scores sf = discriminators_->score(fake_features, k, windows);
+  Var loss = losses::discriminator_hinge(sr, sf);
+  auto hinge = [](Var r, Var f) { return ad::add(ad::hinge_real(r), ad::hinge_fake(f)).val()(0, 0); };
+  stats.d_frame = hinge(sr.frame, sf.frame);
+  stats.d_marginal = hinge(sr.marginal, sf.marginal);
+  stats.d_joint = hinge(sr.joint, sf.joint);
+  ad::tape().backward(loss);
+  stats.d_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(discriminators_->params(), train_.clip)
+                                      : nn::global_grad_norm(discriminators_->params());
+  adam_d_->step();
+  stats.d_loss = loss.val()(0, 0);
+  ad::tape().clear();
+  return stats.d_loss;
+}
+
+void Trainer::generator_step(StepStats& stats) {
+  ad::tape().clear();
+  RealBatch real = draw_batch();
+  const int k = real.observed;
+  stats.observed = k;
+  std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
+  generator_->params().zero_grad();
+  Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len);
+  std::vector<Var> fake_positions(real.positions.begin(), real.positions.begin() + 2);
+  fake_positions.insert(fake_positions.end(), r.positions.begin(), r.positions.end());
+  std::vector<Var> fake_features = sequence_features(fake_positions);
+  std::vector<Var> real_features = sequence_features(real.positions);
+
+  std::vector<Var> fake_generated(fake_features.begin() + k, fake_features.end());
+  std::vector<Var> real_generated(real_features.begin() + k, real_features.end());
+  Var l2 = losses::feature_l2(fake_generated, real_generated);
+  Var loss = ad::scale(l2, static_cast<Real>(train_.lambda_l2));
+  stats.g_l2 = l2.val()(0, 0);
+  if (model_.adversarial) {
+    discriminators_->params().set_requires_grad(false);  // D is frozen: no weight-gradient work
+    std::vector<Window> windows = draw_windows(model_, static_cast<int>(fake_features.size()), rng_);
+    Var adv = losses::generator_adversarial(discriminators_->score(fake_features, k, windows));
+    discriminators_->params().set_requires_grad(true);
+    stats.g_adversarial = adv.val()(0, 0);
+    loss = ad::add(loss, adv);
+  }
+  if (train_.lambda_rec > 0 && !r.reconstruction.empty()) {
+    std::vector<Var> target(observed.begin() + 1, observed.end());
+    Var rec = ad::scale(ad::mse(ad::concat_rows(r.reconstruction), ad::concat_rows(target)), Real(2));
+    stats.g_reconstruction = rec.val()(0, 0);
+    loss = ad::add(loss, ad::scale(rec, static_cast<Real>(train_.lambda_rec)));
+  }
+  ad::tape().backward(loss);
+  stats.g_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(generator_->params(), train_.clip)
+                                      : nn::global_grad_norm(generator_->params());
+  adam_g_->step();
+  stats.g_loss = loss.val()(0, 0);
+  ad::tape().clear();
+}
+
+StepStats Trainer::step() {
+  if (train_.lr_step > 0) {
+    nn::StepLR(train_.lr_g, train_.lr_step, train_.lr_gamma).apply(*adam_g_, iteration_);
+    nn::StepLR(train_.lr_d, train_.lr_step, train_.lr_gamma).apply(*adam_d_, iteration_);
+  }
+  StepStats stats;
+  if (model_.adversarial) discriminator_step(stats);
+  generator_step(stats);
+  stats.iteration = ++iteration_;
+  return stats;
+}
+
+nn::Checkpoint Trainer::checkpoint() const {
+  nn::Checkpoint c;
+  c.kind = kCheckpointKind;
+  c.config = model_.to_text();
+  c.stores.push_back(nn::snapshot_store("generator", generator_->params(), adam_g_.get()));
+  c.stores.push_back(nn::snapshot_store("discriminators", discriminators_->params(), adam_d_.get()));
+  c.extra["train_config"] = train_.to_text();
+  c.extra["iteration"] = std::to_string(iteration_);
+  c.extra["rng"] = rng_text(rng_);
+  c.extra["data_rng"] = rng_text(data_rng_);
+  return c;
+}
+
+void Trainer::restore(const nn::Checkpoint& c) {
+  if (c.kind != kCheckpointKind) throw nn::CheckpointError("checkpoint is a '" + c.kind + "', not a SUHMo model");
+  if (c.config != model_.to_text())
+    throw nn::CheckpointError("checkpoint was written by a model with another configuration:\n" + c.config);
+  auto get = [&](const char* key) -> const std::string& {
+    auto it = c.extra.find(key);
+    if (it == c.extra.end()) throw nn::CheckpointError(std::string("checkpoint has no '") + key + "' record");
+    return it->second;
+  };
+  nn::Rng rng, data_rng;
+  rng_from_text(rng, get("rng"));
+  rng_from_text(data_rng, get("data_rng"));
+  std::int64_t iteration = std::stoll(get("iteration"));
+  // restore_store checks names and shapes before it copies anything, but if the D store fails
+  // after G was restored the trainer is half-restored: callers discard a trainer whose restore
+  // threw (the CLI exits).
+  const nn::StoreSnapshot& g = c.store("generator");
+  const nn::StoreSnapshot& d = c.store("discriminators");
+  nn::restore_store(g, generator_->params(), adam_g_.get());
+  nn::restore_store(d, discriminators_->params(), adam_d_.get());
+  rng_ = rng;
+  data_rng_ = data_rng;
+  iteration_ = iteration;
+}
+
+}  // namespace models
+SUHMO_END

@@ -1,0 +1,90 @@
+// One SUHMo training run: the generator, the three discriminators, their Adam optimisers, the
+// window sampler and the random state, advanced one iteration (one D step, then one G step, as
+// the paper and the authors' code do) at a time. checkpoint()/restore() capture all of it, so a
+// resumed run continues bit-for-bit (same seed and thread count).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "data/preprocess.hpp"
+#include "losses/gan_losses.hpp"
+#include "models/discriminator.hpp"
+#include "nn/checkpoint.hpp"
+#include "nn/optim.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+struct TrainConfig {
+  int batch = 32;            ///< sequences per step (even: B/2 pairs)
+  std::int64_t iters = 2000;
+  double lr_g = 2e-4, lr_d = 1e-4;
+  double beta1 = 0.5, beta2 = 0.999;
+  std::int64_t lr_step = 0;  ///< StepLR step in iterations (0 = constant learning rates)
+  double lr_gamma = 0.1;
+  double clip = 1.0;         ///< global gradient-norm clip for G and D (code: 1.0; 0 = off)
+  double lambda_l2 = 1e-2;   ///< paper lambda
+  double lambda_rec = 0;     ///< reconstruction L2 on teacher-forced observed frames (code: 1e-3)
+  bool same_track_pairs = false;
+  bool augment = true;
+  bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation
+  int smoothing = 2;
+  std::uint64_t seed = 1;
+
+  std::string to_text() const;
+  static TrainConfig parse(const std::string& text);
+  void validate() const;
+};
+
+struct StepStats {
+  std::int64_t iteration = 0;
+  int observed = 0;
+  double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
+  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0;
+  double g_grad_norm = 0, d_grad_norm = 0;
+  bool finite() const;
+};
+
+class Trainer {
+ public:
+  Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks);
+
+  StepStats step();
+  std::int64_t iteration() const { return iteration_; }
+  const ModelConfig& model_config() const { return model_; }
+  const TrainConfig& train_config() const { return train_; }
+  Generator& generator() { return *generator_; }
+  Discriminators& discriminators() { return *discriminators_; }
+
+  nn::Checkpoint checkpoint() const;
+  /// Throws nn::CheckpointError when the checkpoint is not of this model.
+  void restore(const nn::Checkpoint& checkpoint);
+
+ private:
+  struct RealBatch {
+    std::vector<Var> positions;  // 2 history frames, `observed` observed frames, pred_len frames
+    int observed;
+  };
+  RealBatch draw_batch();
+  double discriminator_step(StepStats& stats);
+  void generator_step(StepStats& stats);
+
+  ModelConfig model_;
+  TrainConfig train_;
+  nn::Rng rng_;
+  std::unique_ptr<Generator> generator_;
+  std::unique_ptr<Discriminators> discriminators_;
+  std::unique_ptr<nn::Adam> adam_g_, adam_d_;
+  data::WindowSampler sampler_;
+  data::Rng data_rng_;
+  std::int64_t iteration_ = 0;
+};
+
+/// Model kind written into checkpoints.
+inline constexpr const char* kCheckpointKind = "suhmo-gan";
+
+}  // namespace models
+SUHMO_END
