@@ -55,6 +55,10 @@ Var Attention::project(Var x, int which) {
 
 Var Attention::operator()(Var queries_from, Var keys_from, Index batch, bool causal) {
   Var q = project(queries_from, 0), k = project(keys_from, 1), v = project(keys_from, 2);
+  return attend_projected(q, k, v, batch, causal);
+}
+
+Var Attention::attend_projected(Var q, Var k, Var v, Index batch, bool causal) {
   return out_(ad::attention(q, k, v, batch, causal));
 }
 

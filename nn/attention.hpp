@@ -44,6 +44,13 @@ class Attention : public Module {
   /// sources; their keys/values are appended to `cache`, and the step attends to all of it.
   Var decode(Var x_q, Var x_kv, KVCache& cache);
 
+  /// The projections (x W^T + b) and the attention of projected queries/keys/values followed by
+  /// the output projection: for decoders that keep projected keys of past steps themselves.
+  Var query(Var x) { return project(x, 0); }
+  Var key(Var x) { return project(x, 1); }
+  Var value(Var x) { return project(x, 2); }
+  Var attend_projected(Var q, Var k, Var v, Index batch, bool causal);
+
   Index width() const { return width_; }
   Parameter in_proj_weight() const { return in_w_; }
   Parameter in_proj_bias() const { return in_b_; }
