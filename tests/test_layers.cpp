@@ -4,66 +4,18 @@
 #include "nn/layers.hpp"
 #include "nn/lstm.hpp"
 #include "tests/gradcheck.hpp"
+#include "tests/module_check.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
 
-namespace {
-
-/// Gradient check of a layer: the data inputs through the generic gradcheck, and every
-/// parameter by central differences on the store itself (layers read parameters through
-/// Parameter::var leaves that alias the store, so the store gradient is what training uses).
-void check_layer(const std::string& name, ParamStore& store, const std::vector<Mat>& data,
-                 const test::GradFn& layer) {
-  REQUIRE_GRADCHECK(name + " (inputs)", layer, data);
-  // Parameter gradients: L = sum(R * y) by one backward, versus central differences on the store.
-  std::mt19937_64 rng(99);
-  tape().clear();
-  std::vector<Var> xs;
-  for (const Mat& m : data) xs.push_back(tape().constant(m));
-  store.zero_grad();
-  Var y = layer(xs);
-  Mat R = test::randn(y.rows(), y.cols(), rng);
-  y.grad() += R;
-  tape().backward_from_seeded(y);
-  std::vector<Real> analytic(store.grads(), store.grads() + store.size());
-  tape().clear();
-  auto loss = [&]() {
-    NoGrad ng;
-    TapeScope scope;
-    std::vector<Var> c;
-    for (const Mat& m : data) c.push_back(tape().constant(m));
-    return (layer(c).val().array() * R.array()).sum();
-  };
-  const double eps = 1e-6;
-  std::uniform_int_distribution<std::size_t> pick(0, store.size() - 1);
-  const std::size_t checks = std::min<std::size_t>(store.size(), 300);
-  for (std::size_t k = 0; k < checks; ++k) {
-    std::size_t i = store.size() <= 300 ? k : pick(rng);
-    Real saved = store.values()[i];
-    store.values()[i] = saved + eps;
-    double plus = loss();
-    store.values()[i] = saved - eps;
-    double minus = loss();
-    store.values()[i] = saved;
-    double numeric = (plus - minus) / (2 * eps);
-    std::string param;
-    for (const ParamInfo& p : store.params())
-      if (i >= p.offset && i < p.offset + static_cast<std::size_t>(p.rows * p.cols)) param = p.name;
-    if (param.ends_with("weight_u")) continue;  // spectral-norm state, not a parameter
-    INFO(name << ": parameter " << param << " flat index " << i << " analytical " << analytic[i] << " numerical " << numeric);
-    REQUIRE(std::abs(analytic[i] - numeric) <= 1e-5 + 1e-3 * std::abs(numeric));
-  }
-}
-
-}  // namespace
 
 TEST_CASE("Linear, LayerNorm and MLP pass the gradient check", "[gradcheck][layers]") {
   std::mt19937_64 rng(1);
   {
     ParamStore store;
     nn::Linear lin(store, "lin", 4, 3, rng);
-    check_layer("Linear", store, {test::randn(5, 4, rng)}, [&](auto& x) { return lin(x[0]); });
+    test::check_module("Linear", store, {test::randn(5, 4, rng)}, [&](auto& x) { return lin(x[0]); });
   }
   {
     ParamStore store;
@@ -77,7 +29,7 @@ TEST_CASE("Linear, LayerNorm and MLP pass the gradient check", "[gradcheck][laye
       for (int i = 0; i < 200; ++i) lin.effective_weight();
     }
     Mat u = lin.spectral_u();
-    check_layer("Linear (spectral norm)", store, {test::randn(5, 4, rng)}, [&](auto& x) {
+    test::check_module("Linear (spectral norm)", store, {test::randn(5, 4, rng)}, [&](auto& x) {
       lin.spectral_u() = u;
       return lin(x[0]);
     });
@@ -88,12 +40,12 @@ TEST_CASE("Linear, LayerNorm and MLP pass the gradient check", "[gradcheck][laye
     test::randn(1, 5, rng);
     ln.gain().value() = test::randn(1, 5, rng);
     ln.bias().value() = test::randn(1, 5, rng);
-    check_layer("LayerNorm", store, {test::randn(3, 5, rng)}, [&](auto& x) { return ln(x[0]); });
+    test::check_module("LayerNorm", store, {test::randn(3, 5, rng)}, [&](auto& x) { return ln(x[0]); });
   }
   {
     ParamStore store;
     nn::MLP mlp(store, "mlp", {4, 6, 5, 2}, rng, {true, 0.01, nn::Init::KaimingNormal, false});
-    check_layer("MLP with LayerNorm", store, {test::randn(3, 4, rng)}, [&](auto& x) { return mlp(x[0]); });
+    test::check_module("MLP with LayerNorm", store, {test::randn(3, 4, rng)}, [&](auto& x) { return mlp(x[0]); });
     REQUIRE_NOTHROW(store.find("mlp.0.weight"));
     REQUIRE_NOTHROW(store.find("mlp.1.weight"));  // LayerNorm at nn.Sequential position 1
     REQUIRE_NOTHROW(store.find("mlp.3.weight"));
@@ -106,7 +58,7 @@ TEST_CASE("LSTM over a sequence passes the gradient check", "[gradcheck][layers]
   const Index T = 3, B = 2, I = 3, H = 4;
   ParamStore store;
   nn::LSTM lstm(store, "lstm", I, H, rng);
-  check_layer("LSTM T=3", store, {test::randn(T * B, I, rng), test::randn(B, 2 * H, rng, 0.5)},
+  test::check_module("LSTM T=3", store, {test::randn(T * B, I, rng), test::randn(B, 2 * H, rng, 0.5)},
               [&](auto& x) { return lstm.run(x[0], T, x[1]); });
 }
 
@@ -150,8 +102,8 @@ TEST_CASE("attention layers pass the gradient check", "[gradcheck][layers]") {
   const Index B = 2, T = 3, d = 4;
   ParamStore store;
   nn::Attention att(store, "att", d, rng);
-  check_layer("self-attention (causal)", store, {test::randn(B * T, d, rng)}, [&](auto& x) { return att(x[0], x[0], B, true); });
-  check_layer("batch-cross attention", store, {test::randn(B * T, d, rng)},
+  test::check_module("self-attention (causal)", store, {test::randn(B * T, d, rng)}, [&](auto& x) { return att(x[0], x[0], B, true); });
+  test::check_module("batch-cross attention", store, {test::randn(B * T, d, rng)},
               [&](auto& x) { return att(x[0], nn::pair_swap_sequences(x[0], B), B, true); });
 }
 

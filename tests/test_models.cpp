@@ -1,0 +1,254 @@
+// SUHMo models: gradient checks of both generators and all discriminators on tiny sizes, the
+// pair wiring, an L2 over-fitting run, the tiny end-to-end trainer, and resume == uninterrupted.
+#include "data/synth.hpp"
+#include "losses/gan_losses.hpp"
+#include "models/animator.hpp"
+#include "models/trainer.hpp"
+#include "tests/module_check.hpp"
+
+using namespace suhmo;
+using namespace suhmo::ad;
+using models::ModelConfig;
+
+namespace {
+
+ModelConfig tiny(models::Variant v) {
+  ModelConfig c;
+  c.variant = v;
+  c.hidden = 6;
+  c.embed = 4;
+  c.embed_d = 4;
+  c.pred_len = 4;
+  c.max_observed = 2;
+  c.min_window = 2;
+  c.spectral_norm_d = false;  // the power iteration moves u on every training forward
+  return c;
+}
+
+/// Positions of a small batch (B,136) per frame, near a face in the unit square.
+std::vector<Mat> frames(int count, int batch, std::mt19937_64& rng) {
+  std::vector<Mat> f;
+  Mat base = test::uniform(batch, 136, rng, 0.3, 0.7);
+  for (int t = 0; t < count; ++t) f.push_back(base + test::randn(batch, 136, rng, 0.01));
+  return f;
+}
+
+/// Stacks a list of (B,C) Vars into one (count*B, C) output for the gradient check.
+Var stack(const std::vector<Var>& v) { return concat_rows(v); }
+
+}  // namespace
+
+TEST_CASE("both generators pass the gradient check", "[gradcheck][models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    for (bool pair_g : {true, false}) {
+      ModelConfig c = tiny(variant);
+      c.pair_g = pair_g;
+      nn::Rng rng(3);
+      auto g = models::make_generator(c, rng);
+      std::mt19937_64 data_rng(5);
+      std::vector<Mat> in = frames(2, 4, data_rng);  // two observed frames; v0 is their difference
+      std::string name = std::string(models::to_string(variant)) + (pair_g ? " G" : " G (one-sample)");
+      test::check_module(name, g->params(), in, [&](const std::vector<Var>& x) {
+        models::Rollout r = models::rollout(*g, {x[0], x[1]}, sub(x[1], x[0]), 3);
+        std::vector<Var> out = r.positions;
+        out.insert(out.end(), r.reconstruction.begin(), r.reconstruction.end());
+        return stack(out);
+      }, 200);
+    }
+  }
+}
+
+TEST_CASE("the delta-based generator passes the gradient check", "[gradcheck][models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  c.delta = true;
+  nn::Rng rng(4);
+  auto g = models::make_generator(c, rng);
+  std::mt19937_64 data_rng(6);
+  test::check_module("delta G", g->params(), frames(1, 2, data_rng), [&](const std::vector<Var>& x) {
+    Var zero = tape().constant(Mat::Zero(2, 136));
+    return stack(models::rollout(*g, {x[0]}, zero, 3).positions);
+  }, 200);
+}
+
+TEST_CASE("the discriminators pass the gradient check", "[gradcheck][models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    for (bool joint : {true, false}) {
+      ModelConfig c = tiny(variant);
+      c.joint_d = joint;
+      c.positional_encoding_d = variant == models::Variant::Transformer;
+      nn::Rng rng(7);
+      models::Discriminators d(c, rng);
+      std::mt19937_64 data_rng(8);
+      std::vector<Mat> in = frames(6, 4, data_rng);  // 2 history + 4 frames
+      std::vector<models::Window> windows = {{0, 3, Real(0.5)}, {1, 3, Real(0.5)}};
+      std::string name = std::string(models::to_string(variant)) + (joint ? " Ds" : " Ds (one-sample)");
+      test::check_module(name, d.params(), in, [&](const std::vector<Var>& x) {
+        models::Scores s = d.score(models::sequence_features(x), 1, windows);
+        return concat_rows({s.frame, s.marginal, s.joint});
+      }, 80);
+    }
+  }
+}
+
+TEST_CASE("window draws stay inside the sequence and weigh to one", "[models]") {
+  nn::Rng rng(1);
+  for (auto mode : {models::WindowMode::Random, models::WindowMode::Grid, models::WindowMode::Full}) {
+    ModelConfig c;
+    c.windows = mode;
+    for (int trial = 0; trial < 50; ++trial) {
+      std::vector<models::Window> w = models::draw_windows(c, 45, rng);
+      double total = 0;
+      for (const auto& x : w) {
+        REQUIRE(x.start >= 0);
+        REQUIRE(x.length >= std::min(c.min_window, 45));
+        REQUIRE(x.start + x.length <= 45);
+        total += x.weight;
+      }
+      REQUIRE(total == Approx(1.0));
+    }
+  }
+  ModelConfig grid;
+  grid.windows = models::WindowMode::Grid;
+  REQUIRE(models::draw_windows(grid, 40, rng).size() == 18 + 7 + 3 + 1);  // tau 5, 10, 20, 40 at stride tau/2
+}
+
+TEST_CASE("the pair wiring: the partner changes the output unless G is one-sample", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    for (bool pair_g : {true, false}) {
+      ModelConfig c = tiny(variant);
+      c.pair_g = pair_g;
+      nn::Rng rng(11);
+      auto g = models::make_generator(c, rng);
+      std::mt19937_64 data_rng(12);
+      Mat x = frames(1, 2, data_rng)[0];
+      auto first_member = [&](const Mat& batch) {
+        NoGrad ng;
+        TapeScope scope;
+        Var zero = tape().constant(Mat::Zero(2, 136));
+        models::Rollout r = models::rollout(*g, {tape().constant(batch)}, zero, 5);
+        return Mat(r.positions.back().val().row(0));
+      };
+      Mat a = first_member(x);
+      Mat other = x;
+      other.row(1) = frames(1, 1, data_rng)[0];  // a different partner
+      Mat b = first_member(other);
+      INFO(models::to_string(variant) << " pair_g=" << pair_g << " |diff| " << (a - b).cwiseAbs().maxCoeff());
+      if (pair_g)
+        CHECK((a - b).cwiseAbs().maxCoeff() > 1e-9);
+      else
+        CHECK((a - b).cwiseAbs().maxCoeff() == 0.0);
+    }
+  }
+}
+
+TEST_CASE("L2 alone drives one sequence's error near zero", "[models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  c.hidden = 16;
+  nn::Rng rng(13);
+  auto g = models::make_generator(c, rng);
+  nn::Adam adam(g->params(), {3e-3, 0.9, 0.999, 1e-8});
+  std::mt19937_64 data_rng(14);
+  // One target sequence with real-looking motion: a face drifting and nodding.
+  std::vector<Mat> target = frames(1, 2, data_rng);
+  for (int t = 1; t < 7; ++t) target.push_back(target.back().array() + 0.01 * std::sin(0.7 * t));
+  double first = 0, last = 0;
+  for (int step = 0; step < 400; ++step) {
+    tape().clear();
+    g->params().zero_grad();
+    std::vector<Var> obs = {tape().constant(target[0])};
+    models::Rollout r = models::rollout(*g, obs, tape().constant(Mat::Zero(2, 136)), 6);
+    std::vector<Var> real;
+    for (int t = 1; t < 7; ++t) real.push_back(tape().constant(target[t]));
+    std::vector<Var> fake(r.positions.begin() + 1, r.positions.end());
+    Var loss = mse(concat_rows(fake), concat_rows(real));
+    tape().backward(loss);
+    adam.step();
+    (step == 0 ? first : last) = loss.val()(0, 0);
+  }
+  tape().clear();
+  INFO("L2 from " << first << " to " << last);
+  CHECK(last < 1e-3 * first);
+}
+
+namespace {
+std::vector<Track> tiny_tracks() {
+  data::SynthOptions o;
+  o.clips = 4;
+  o.frames = 120;
+  o.seed = 3;
+  return data::synthesise(o);
+}
+models::TrainConfig tiny_training() {
+  models::TrainConfig t;
+  t.batch = 4;
+  t.seed = 9;
+  return t;
+}
+}  // namespace
+
+TEST_CASE("a tiny end-to-end run trains with finite losses and generates the right shape", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    c.spectral_norm_d = true;
+    c.pred_len = 8;
+    models::Trainer trainer(c, tiny_training(), tiny_tracks());
+    for (int i = 0; i < 30; ++i) {
+      models::StepStats s = trainer.step();
+      REQUIRE(s.finite());
+    }
+    Eigen::RowVectorXd reference = tiny_tracks()[0].frames.row(0);
+    models::AnimatorOptions o;
+    o.samples = 3;
+    std::vector<TrackMatrix> seqs = models::animate(trainer.generator(), reference, 50, o);
+    REQUIRE(seqs.size() == 3);
+    for (const TrackMatrix& s : seqs) {
+      REQUIRE(s.rows() == 51);
+      REQUIRE(s.cols() == 136);
+      REQUIRE(s.allFinite());
+      REQUIRE((s.row(0) - reference).cwiseAbs().maxCoeff() == 0.0);
+    }
+  }
+}
+
+TEST_CASE("a resumed run gives the same losses as an uninterrupted one", "[models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  c.spectral_norm_d = true;  // its u vectors are state that must survive the checkpoint
+  std::vector<double> straight, resumed;
+  {
+    models::Trainer t(c, tiny_training(), tiny_tracks());
+    for (int i = 0; i < 6; ++i) straight.push_back(t.step().g_loss);
+  }
+  std::string bytes;
+  {
+    models::Trainer t(c, tiny_training(), tiny_tracks());
+    for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
+    bytes = nn::serialize_checkpoint(t.checkpoint());
+  }
+  models::Trainer t(c, tiny_training(), tiny_tracks());
+  t.restore(nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "memory"));
+  REQUIRE(t.iteration() == 3);
+  for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
+  for (std::size_t i = 0; i < straight.size(); ++i) CHECK(resumed[i] == straight[i]);
+}
+
+TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  models::Trainer a(c, tiny_training(), tiny_tracks());
+  c.hidden = 8;
+  models::Trainer b(c, tiny_training(), tiny_tracks());
+  REQUIRE_THROWS_WITH(b.restore(a.checkpoint()), Catch::Contains("another configuration"));
+}
+
+TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
+  ModelConfig c;
+  c.variant = models::Variant::Transformer;
+  c.windows = models::WindowMode::Grid;
+  c.joint_d = false;
+  REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
+  REQUIRE_THROWS_WITH(ModelConfig::parse("variant=cnn\n"), Catch::Contains("variant"));
+  c.hidden = 0;
+  REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("hidden"));
+  models::TrainConfig t;
+  t.batch = 3;
+  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("even"));
+}
