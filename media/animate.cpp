@@ -1,0 +1,202 @@
+// Photo animation by a fixed-mesh piecewise-affine warp (see animate.hpp).
+#include "media/animate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "media/gif.hpp"
+
+namespace suhmo::media {
+
+namespace {
+
+double cross(Point2 o, Point2 a, Point2 b) { return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x); }
+
+std::vector<Point2> finite_points(std::span<const double> frame136, const char* what) {
+  std::vector<Point2> p = frame_points(frame136);
+  for (const Point2& q : p)
+    if (!std::isfinite(q.x) || !std::isfinite(q.y)) throw std::invalid_argument(std::string(what) + ": non-finite landmark");
+  return p;
+}
+
+// Same counter style as the renderer's: white digits on a dark box.
+void label(Image& img, const std::string& text, int scale) {
+  fill_rect(img, 2, 2, 2 + text_width(text, scale) + 2 * scale, 2 + 7 * scale, {0.15f, 0.15f, 0.15f});
+  draw_text(img, 2 + scale, 2 + scale, text, kWhite, scale);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// FaceMeshWarp
+// ---------------------------------------------------------------------------------------------
+FaceMeshWarp::FaceMeshWarp(Image photo, std::span<const double> reference136, std::span<const Point2> extent)
+    : photo_(std::move(photo)) {
+  if (photo_.empty()) throw std::invalid_argument("FaceMeshWarp: empty photo");
+  reference_ = finite_points(reference136, "FaceMeshWarp reference");
+  std::vector<Point2> ext;
+  for (const Point2& q : extent)
+    if (std::isfinite(q.x) && std::isfinite(q.y)) ext.push_back(q);
+  const std::array<Point2, 8> border = border_points(photo_.width(), photo_.height(), reference_, ext);
+  border_.assign(border.begin(), border.end());
+  reference_.insert(reference_.end(), border_.begin(), border_.end());
+  triangles_ = delaunay_triangulation(reference_);
+  if (triangles_.empty()) throw std::invalid_argument("FaceMeshWarp: the reference landmarks are degenerate");
+}
+
+std::vector<Point2> FaceMeshWarp::destination(std::span<const double> frame136) const {
+  std::vector<Point2> d = finite_points(frame136, "FaceMeshWarp frame");
+  d.insert(d.end(), border_.begin(), border_.end());
+  return d;
+}
+
+int FaceMeshWarp::folded_triangles(std::span<const double> frame136) const {
+  const std::vector<Point2> d = destination(frame136);
+  int n = 0;
+  for (const Triangle& t : triangles_) n += cross(d[t.a], d[t.b], d[t.c]) <= 1e-9;  // reference ones are > 0
+  return n;
+}
+
+Image FaceMeshWarp::warp(std::span<const double> frame136) const {
+  const std::vector<Point2> dst = destination(frame136);
+  const std::vector<Point2>& src = reference_;
+  const int w = photo_.width(), h = photo_.height();
+  Image out(w, h);
+  std::vector<unsigned char> done(static_cast<size_t>(w) * h, 0);
+  // Two passes: triangles that keep their orientation first, folded ones only fill what is left,
+  // so a fold shows the front-facing texture where the two overlap.
+  for (int pass = 0; pass < 2; ++pass)
+    for (const Triangle& t : triangles_) {
+      const Point2 d0 = dst[t.a], d1 = dst[t.b], d2 = dst[t.c];
+      const double det = cross(d0, d1, d2);
+      if (std::abs(det) < 1e-9 || (det > 0) != (pass == 0)) continue;
+      const Point2 s0 = src[t.a], s1 = src[t.b], s2 = src[t.c];
+      // src = M (q - d0) + s0, M = [u v] [a b]^-1 with a, b the destination edge vectors.
+      const double ax = d1.x - d0.x, ay = d1.y - d0.y, bx = d2.x - d0.x, by = d2.y - d0.y;
+      const double i00 = by / det, i01 = -bx / det, i10 = -ay / det, i11 = ax / det;
+      const double ux = s1.x - s0.x, uy = s1.y - s0.y, vx = s2.x - s0.x, vy = s2.y - s0.y;
+      const double m00 = ux * i00 + vx * i10, m01 = ux * i01 + vx * i11;
+      const double m10 = uy * i00 + vy * i10, m11 = uy * i01 + vy * i11;
+      const int x0 = std::max(0, static_cast<int>(std::floor(std::min({d0.x, d1.x, d2.x}))));
+      const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({d0.x, d1.x, d2.x}))));
+      const int y0 = std::max(0, static_cast<int>(std::floor(std::min({d0.y, d1.y, d2.y}))));
+      const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({d0.y, d1.y, d2.y}))));
+      const double sign = det > 0 ? 1 : -1, eps = -1e-9 * std::abs(det);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          unsigned char& dn = done[static_cast<size_t>(y) * w + x];
+          if (dn) continue;
+          const Point2 q{static_cast<double>(x), static_cast<double>(y)};
+          if (sign * cross(d0, d1, q) < eps || sign * cross(d1, d2, q) < eps || sign * cross(d2, d0, q) < eps) continue;
+          const double qx = q.x - d0.x, qy = q.y - d0.y;
+          out.at(x, y) = photo_.sample(s0.x + m00 * qx + m01 * qy, s0.y + m10 * qx + m11 * qy);
+          dn = 1;
+        }
+    }
+  // Pixels no triangle reached (only possible where the mesh degenerated) keep the photo.
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (!done[static_cast<size_t>(y) * w + x]) out.at(x, y) = photo_.at(x, y);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// PhotoAnimation
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+double panel_scale(const Image& photo, int max_side) {
+  const int side = std::max(photo.width(), photo.height());
+  return max_side > 0 && side > max_side ? static_cast<double>(max_side) / side : 1.0;
+}
+
+// Photo pixels -> panel pixels of a centre-aligned resize by `s` (pixel_viewport's mapping).
+TrackMatrix to_panel(const TrackMatrix& m, double s) {
+  if (s == 1.0) return m;
+  return ((m.array() + 0.5) * s - 0.5).matrix();
+}
+
+std::vector<Point2> all_points(const std::vector<TrackMatrix>& tracks) {
+  std::vector<Point2> p;
+  for (const TrackMatrix& m : tracks)
+    for (Eigen::Index t = 0; t < m.rows(); ++t)
+      for (int i = 0; i < kNumLandmarks; ++i) p.push_back({m(t, 2 * i), m(t, 2 * i + 1)});
+  return p;
+}
+
+Image resized(const Image& photo, double s) {
+  if (s == 1.0) return photo;
+  return resize_bilinear(photo, std::max(1, static_cast<int>(std::lround(photo.width() * s))),
+                         std::max(1, static_cast<int>(std::lround(photo.height() * s))));
+}
+
+std::vector<TrackMatrix> checked_tracks(const std::vector<TrackMatrix>& tracks, double s) {
+  if (tracks.empty()) throw std::invalid_argument("PhotoAnimation: no tracks");
+  std::vector<TrackMatrix> out;
+  for (const TrackMatrix& m : tracks) {
+    if (m.cols() != kFrameDim || m.rows() < 1 || m.rows() != tracks.front().rows())
+      throw std::invalid_argument("PhotoAnimation: tracks must all be T x 136 with the same T >= 1");
+    if (!m.allFinite()) throw std::invalid_argument("PhotoAnimation: a track has non-finite landmarks");
+    out.push_back(to_panel(m, s));
+  }
+  return out;
+}
+
+Eigen::RowVectorXd reference_row(std::span<const double> r) {
+  if (r.size() != static_cast<size_t>(kFrameDim)) throw std::invalid_argument("PhotoAnimation: the reference needs 136 values");
+  Eigen::RowVectorXd v(kFrameDim);
+  for (int i = 0; i < kFrameDim; ++i) v[i] = r[i];
+  return v;
+}
+
+}  // namespace
+
+PhotoAnimation::PhotoAnimation(const Image& photo, std::span<const double> reference136,
+                               const std::vector<TrackMatrix>& tracks, PhotoAnimationOptions options)
+    : tracks_(checked_tracks(tracks, panel_scale(photo, options.max_side))),
+      opt_(options),
+      scale_(panel_scale(photo, options.max_side)),
+      warp_(resized(photo, scale_),
+            [&] {
+              const Eigen::RowVectorXd r = to_panel(TrackMatrix(reference_row(reference136)), scale_).row(0);
+              return std::vector<double>(r.data(), r.data() + kFrameDim);
+            }(),
+            all_points(tracks_)) {}
+
+Image PhotoAnimation::frame(int t) const {
+  if (t < 0 || t >= frames()) throw std::out_of_range("PhotoAnimation::frame: t out of range");
+  const int pw = panel_width(), ph = panel_height();
+  Image out(pw * samples(), ph);
+  for (int s = 0; s < samples(); ++s) {
+    const std::span<const double> f(tracks_[s].row(t).data(), static_cast<size_t>(kFrameDim));
+    Image panel = warp_.warp(f);
+    if (opt_.draw_landmarks) draw_face(panel, f, pixel_viewport(1.0), FaceStyle{std::max(1.0, ph / 256.0), 0, 0.8f});
+    out.blit(panel, s * pw, 0);
+    if (s > 0) fill_rect(out, s * pw, 0, s * pw + 1, ph, kWhite);
+  }
+  if (opt_.frame_counter && frames() > 1) label(out, std::to_string(t + 1) + "/" + std::to_string(frames()), ph >= 192 ? 2 : 1);
+  return out;
+}
+
+int PhotoAnimation::max_folded_triangles() const {
+  int worst = 0;
+  for (const TrackMatrix& m : tracks_)
+    for (Eigen::Index t = 0; t < m.rows(); ++t)
+      worst = std::max(worst, warp_.folded_triangles({m.row(t).data(), static_cast<size_t>(kFrameDim)}));
+  return worst;
+}
+
+PhotoAnimationReport write_photo_animation_gif(const std::string& path, const PhotoAnimation& animation, double fps) {
+  PhotoAnimationReport r;
+  r.width = animation.panel_width() * animation.samples();
+  r.height = animation.panel_height();
+  GifWriter gif(path, r.width, r.height, gif_delay_for_fps(fps));
+  for (int t = 0; t < animation.frames(); ++t) gif.add_frame(animation.frame(t));
+  gif.close();
+  r.frames = animation.frames();
+  r.max_folded_triangles = animation.max_folded_triangles();
+  return r;
+}
+
+}  // namespace suhmo::media
