@@ -234,7 +234,7 @@ TEST_CASE("where a training step allocates (diagnostic)", "[.][alloc-trace]") {
   model.step();
   std::size_t n = test::alloc_trace_end();
   std::printf("==== small LSTM model step: %zu allocations\n", n);
-  test::alloc_trace_print(stdout);
+  test::alloc_trace_print(stdout, 24);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     auto trainer = tiny_trainer(variant);
     for (int i = 0; i < 20; ++i) trainer->step();
@@ -242,7 +242,7 @@ TEST_CASE("where a training step allocates (diagnostic)", "[.][alloc-trace]") {
     trainer->step();
     n = test::alloc_trace_end();
     std::printf("\n==== SUHMo trainer step (%s): %zu allocations\n", models::to_string(variant), n);
-    test::alloc_trace_print(stdout);
+    test::alloc_trace_print(stdout, 24);
   }
   ad::tape().clear();
   SUCCEED();
