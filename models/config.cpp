@@ -33,10 +33,12 @@ WindowMode parse_window_mode(const std::string& s) {
 
 std::string ModelConfig::to_text() const {
   std::ostringstream o;
+  o.precision(17);
   o << "variant=" << to_string(variant) << "\nhidden=" << hidden << "\nembed=" << embed << "\nembed_d=" << embed_d
     << "\npred_len=" << pred_len << "\nmax_observed=" << max_observed << "\nlearned_init=" << learned_init
     << "\npair_g=" << pair_g << "\njoint_d=" << joint_d << "\ndelta=" << delta << "\nadversarial=" << adversarial
     << "\nspectral_norm_d=" << spectral_norm_d << "\nspectral_norm_g=" << spectral_norm_g << "\npositional_encoding_d=" << positional_encoding_d
+    << "\nvelocity_scale=" << velocity_scale << "\nacceleration_scale=" << acceleration_scale
     << "\nwindows=" << to_string(windows) << "\nwindows_per_step=" << windows_per_step << "\nmin_window=" << min_window
     << "\n";
   return o.str();
@@ -71,6 +73,17 @@ ModelConfig ModelConfig::parse(const std::string& text) {
     }
   };
   auto to_bool = [&](const char* key) { return to_int(key, take(key)) != 0; };
+  auto to_double = [&](const char* key) {
+    std::string v = take(key);
+    try {
+      std::size_t used = 0;
+      double x = std::stod(v, &used);
+      if (used != v.size()) throw std::invalid_argument("");
+      return x;
+    } catch (const std::exception&) {
+      throw std::invalid_argument(std::string("model config: '") + key + "' is not a number: '" + v + "'");
+    }
+  };
   c.variant = parse_variant(take("variant"));
   c.hidden = to_int("hidden", take("hidden"));
   c.embed = to_int("embed", take("embed"));
@@ -85,6 +98,8 @@ ModelConfig ModelConfig::parse(const std::string& text) {
   c.spectral_norm_d = to_bool("spectral_norm_d");
   c.spectral_norm_g = to_bool("spectral_norm_g");
   c.positional_encoding_d = to_bool("positional_encoding_d");
+  c.velocity_scale = to_double("velocity_scale");
+  c.acceleration_scale = to_double("acceleration_scale");
   c.windows = parse_window_mode(take("windows"));
   c.windows_per_step = to_int("windows_per_step", take("windows_per_step"));
   c.min_window = to_int("min_window", take("min_window"));
@@ -104,6 +119,8 @@ void ModelConfig::validate() const {
   require(max_observed >= 1 && max_observed <= 50, "max-observed must be in [1, 50], got " + std::to_string(max_observed));
   require(windows_per_step >= 1 && windows_per_step <= 64, "windows-per-step must be in [1, 64]");
   require(min_window >= 2 && min_window <= pred_len, "min-window must be in [2, pred-len], got " + std::to_string(min_window));
+  require(velocity_scale >= 0 && velocity_scale < 1e6 && acceleration_scale >= 0 && acceleration_scale < 1e6,
+          "feature scales must be in [0, 1e6)");
   require(!(delta && variant == Variant::Transformer), "the delta-based baseline is defined for the rnn variant only");
 }
 

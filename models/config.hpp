@@ -32,6 +32,12 @@ struct ModelConfig {
   bool spectral_norm_d = true;   ///< spectral norm on the D MLP Linears (authors' code); keeps D from extrapolating
   bool spectral_norm_g = false;  ///< spectral norm on the G head (authors' code); off: it undoes the quiet start
   bool positional_encoding_d = false;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  /// The discriminators see [x, velocity_scale v, acceleration_scale a]: per-frame velocities are
+  /// ~100x smaller than positions in the unit square, so unscaled they barely register in D's
+  /// first layer (and spectral norm keeps D from growing the weights to compensate). The trainer
+  /// sets both from the data's RMS (so velocity and acceleration have the positions' spread) when
+  /// they are 0; 1 = the authors' unscaled features.
+  double velocity_scale = 0, acceleration_scale = 0;
   WindowMode windows = WindowMode::Random;
   int windows_per_step = 2;  ///< Random mode: window draws per D evaluation
   int min_window = 5;        ///< shortest window (paper grid starts at 5)

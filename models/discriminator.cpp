@@ -129,10 +129,19 @@ Discriminators::Discriminators(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       frame_(store_, "frame", {kFeatureDim, c.hidden, c.hidden, 1}, rng, {false, Real(0.2), nn::Init::KaimingNormal, c.spectral_norm_d}),
       marginal_(store_, "marginal", c, false, rng),
-      joint_(store_, c.joint_d ? "joint" : "marginal2", c, c.joint_d, rng) {}
+      joint_(store_, c.joint_d ? "joint" : "marginal2", c, c.joint_d, rng) {
+  auto nonzero = [](double s) { return static_cast<Real>(s > 0 ? s : 1.0); };
+  input_scale_ = Mat::Ones(1, kFeatureDim);
+  input_scale_.middleCols(kFrameDim, kFrameDim).setConstant(nonzero(c.velocity_scale));
+  input_scale_.middleCols(2 * kFrameDim, kFrameDim).setConstant(nonzero(c.acceleration_scale));
+}
 
-Scores Discriminators::score(const std::vector<Var>& features, int first_generated, const std::vector<Window>& windows) {
+Var Discriminators::scaled(Var f) const { return ad::mul_rowvec(f, ad::tape().constant(input_scale_)); }
+
+Scores Discriminators::score(const std::vector<Var>& unscaled, int first_generated, const std::vector<Window>& windows) {
   Scores s;
+  std::vector<Var> features;
+  for (const Var& f : unscaled) features.push_back(scaled(f));
   std::vector<Var> generated(features.begin() + first_generated, features.end());
   s.frame = frame_(ad::concat_rows(generated));
   for (const Window& w : windows) {

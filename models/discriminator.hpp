@@ -66,7 +66,10 @@ class Discriminators {
   ad::ParamStore& params() { return store_; }
 
  private:
+  Var scaled(Var features) const;
+
   ModelConfig config_;
+  Mat input_scale_;  // (1,408): 1 for positions, the velocity and acceleration scales after
   ad::ParamStore store_;
   nn::MLP frame_;
   SequenceDiscriminator marginal_, joint_;

@@ -106,6 +106,26 @@ void rng_from_text(std::mt19937_64& rng, const std::string& text) {
   in >> rng;
   if (!in) throw nn::CheckpointError("checkpoint: corrupt random-generator state");
 }
+
+/// Velocity and acceleration scales giving both the positions' spread in the D input (see
+/// ModelConfig::velocity_scale), measured on a few batches of training windows.
+void estimate_feature_scales(ModelConfig& m, const data::WindowSampler& sampler, std::uint64_t seed) {
+  data::Rng rng(seed);
+  double pos = 0, vel = 0, acc = 0;
+  long count = 0;
+  for (int batch = 0; batch < 8; ++batch)
+    for (const TrackMatrix& w : sampler.sample(32, rng)) {
+      TrackMatrix k = data::kinematics(w);
+      for (Eigen::Index t = 2; t < k.rows(); ++t, ++count) {
+        pos += (k.row(t).head(kFrameDim).array() - k.row(t).head(kFrameDim).mean()).square().mean();
+        vel += k.row(t).segment(kFrameDim, kFrameDim).array().square().mean();
+        acc += k.row(t).tail(kFrameDim).array().square().mean();
+      }
+    }
+  auto ratio = [&](double x) { return x > 0 ? std::sqrt(pos / x) : 1.0; };
+  if (m.velocity_scale == 0) m.velocity_scale = std::max(1.0, std::round(ratio(vel)));
+  if (m.acceleration_scale == 0) m.acceleration_scale = std::max(1.0, std::round(ratio(acc)));
+}
 }  // namespace
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks)
@@ -114,6 +134,7 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
       rng_(train.seed),
       sampler_(std::move(tracks), sampler_options(model, train)),
       data_rng_(train.seed ^ 0x9E3779B97F4A7C15ULL) {
+  estimate_feature_scales(model_, sampler_, train.seed + 1);
   model_.validate();
   train_.validate();
   generator_ = make_generator(model_, rng_);
