@@ -9,8 +9,10 @@
 #
 #   full (default)  10 configurations x 3 seeds, 400 s per run, 2 runs at a time with 1 thread
 #                   each: 30 x 400 / 2 = 100 min of training + ~10 min of evaluation on 2 cores.
-#   --quick         20 s per run, 1 seed, reduced evaluation (24 references, 3 samples): a few
-#                   minutes. The numbers are a smoke test of the pipeline, not a reproduction.
+#   --quick         20 s per run, 1 seed, 1 run at a time, reduced evaluation (3 samples, drift
+#                   on 4 references; all 105 test windows, since FMD_40 from fewer windows cannot
+#                   even tell static from real motion): about 5 minutes. The numbers are a smoke
+#                   test of the pipeline, not a reproduction.
 #   --report-only   rewrite docs/results.md from the JSON files already in --runs.
 #   --fresh         delete --runs first (otherwise finished runs, i.e. those with an eval JSON,
 #                   are kept and the rest are retrained from scratch).
@@ -44,13 +46,13 @@ while [[ $# -gt 0 ]]; do
     --data) need_value "$@"; DATA="$2"; shift 2 ;;
     --report-only) REPORT_ONLY=1; shift ;;
     --fresh) FRESH=1; shift ;;
-    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
 if [[ $QUICK -eq 1 ]]; then
   : "${BUDGET:=20}" "${SEEDS:=1}" "${JOBS:=1}" "${RUNS:=$REPO/runs/reproduce-quick}"
-  EVAL_FLAGS=(--frames 40,80 --samples 3 --max-references 24 --drift-references 4 --drift-frames 400)
+  EVAL_FLAGS=(--frames 40,80 --samples 3 --drift-references 4 --drift-frames 400)
 else
   : "${BUDGET:=400}" "${SEEDS:=3}" "${JOBS:=2}" "${RUNS:=$REPO/runs/reproduce}"
   EVAL_FLAGS=(--frames 40,80 --samples 4 --drift-references 16 --drift-frames 400)
@@ -291,9 +293,12 @@ P("")
 P("## Anchors")
 P("")
 P("A metric value means little alone. **Protocol anchors** are scored exactly like a model (same real test windows, "
-  "same number N of sequences): `real-train` is N real 40-frame windows from the train split (other identities, real "
-  "motion: the floor a perfect generator could reach), `static-reference` repeats each reference frame 40 times (a "
-  "model that never moves).")
+  "same number N of sequences): `real-train` is N real 40-frame windows from the train split (real motion of other "
+  "identities), `static-reference` repeats each reference frame 40 times (a model that never moves). For the dynamics "
+  "metrics (FMD_τ, t-FMD_40) real-train is the floor and static-reference the level a model must beat. For FLD it is "
+  "the reverse: the references come from the very test windows they are compared with, so keeping the reference face "
+  "unchanged gives FLD ≈ 1-2, while real-train pays the train/test identity gap; a model's FLD measures how much it "
+  "deforms the reference face.")
 P("")
 if any_json:
     P("| Protocol anchor | horizon | FLD | FMD_10 | FMD_20 | FMD_40 | t-FMD_40 | speed | static |")
@@ -375,6 +380,16 @@ for name in ("rnn", "transformer"):
         where = "below" if st[0] < still[0] else "not below"
         P(f"- {label[name]} FMD_40 @40 {st[0]:.2f} is **{where}** the static-reference anchor ({still[0]:.2f}); the "
           f"real-train floor is {floor[0]:.2f}.")
+worse_than_static = []
+for name, _, lab in configs:
+    st = stats(values(name, score(40, "FMD_40")))
+    still = stats(values(name, lambda j: horizon(j, 40)["protocol_anchors"]["static-reference"]["FMD_40"]))
+    if st and still and st[0] >= still[0]:
+        worse_than_static.append(lab)
+if worse_than_static:
+    P(f"- {len(worse_than_static)} of {len(configs)} configurations do not beat a static face on FMD_40 @40 "
+      f"({', '.join(worse_than_static)}). Comparisons between models that have not yet learned to move better than "
+      "not moving at all say nothing about the paper's claims; the verdicts above are mechanical.")
 for name in ("rnn", "transformer"):
     first = stats(values(name, lambda j: j["drift"]["fld"][0]))
     last = stats(values(name, lambda j: j["drift"]["fld"][-1]))
@@ -384,15 +399,19 @@ for name in ("rnn", "transformer"):
 P("")
 P("## Caveats that apply to every number above")
 P("")
-P(f"- Budget: {settings.get('budget')} s on one thread is a few hundred iterations at batch 32 (see the iterations "
+its = [st[0] for st in (stats(values(n, lambda j: j["source"]["iteration"])) for n, _, _ in configs) if st]
+it_range = f"{min(its):.0f}-{max(its):.0f}" if its else "n/a"
+P(f"- Budget: {settings.get('budget')} s on one thread gave {it_range} iterations at batch 32 (see the iterations "
   "table), against the paper's ~60-90k iterations at batch 120 on a GPU. These are early-training models; a method "
-  "that needs long training to shine (an adversarial one more than L2-only) is disadvantaged.")
+  "that needs long training to shine (an adversarial one more than L2-only) is disadvantaged. A fixed time budget "
+  "also gives cheaper methods more iterations (L2-only trains no discriminator).")
 P("- One small dataset (28 train / 10 test tracks of real, heterogeneous clips), not CONFER or VoxCeleb2.")
 P("- N ≈ 100 test windows per evaluation: a Fréchet distance in k dimensions from N samples is biased upwards by "
   "about k²/N (k = 16 for FMD/t-FMD, 32 for FLD), which is why the protocol anchors (same N) are the yardstick.")
-P("- FLD is dominated by the identity gap between train and test faces (the real-train anchor is not much below the "
-  "static one): it says little about motion. FMD_τ and t-FMD_40 are the dynamics metrics.")
-P("- Standard deviations over 3 seeds are crude; differences inside them are reported as inconclusive.")
+P("- FLD scores single frames: here it measures how much a model deforms the reference face, not its motion. "
+  "FMD_τ and t-FMD_40 are the dynamics metrics.")
+P(f"- Standard deviations over {settings.get('seeds')} seed(s) are crude; differences inside them are reported as "
+  "inconclusive (with one seed there is no standard deviation at all).")
 P("- The time budget is wall clock: on a machine shared with other jobs, runs get fewer iterations.")
 P("- HiT-DVAE and ACTOR are not implemented (a later issue); their rows are placeholders.")
 P("")

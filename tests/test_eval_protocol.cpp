@@ -1,7 +1,8 @@
 // The evaluation protocol in-process (metrics/evaluation.hpp), with stand-in generators on
-// synthetic tracks: an oracle that replays the real continuation of the test window scores ~0 on
-// every Fréchet metric and is as diverse as... itself; a generator that never moves is caught by
-// FMD, t-FMD and the static share; counts and shapes follow the protocol.
+// synthetic tracks: an oracle that replays the real continuation of each test window scores ~0 on
+// every Fréchet metric (and, its samples being identical, 0 diversity); a generator that never
+// moves is caught by FMD and the static share and equals the static-reference anchor; counts
+// follow the protocol (one reference per test window, as many generated as real sequences).
 #include <catch2/catch.hpp>
 
 #include <map>
