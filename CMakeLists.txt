@@ -97,6 +97,8 @@ foreach(src ${SUHMO_EXAMPLES})
   target_link_libraries(example_${name} PRIVATE suhmo_f32_objects suhmo_build_flags)
 endforeach()
 
+add_subdirectory(bench)
+
 if(SUHMO_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

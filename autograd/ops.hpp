@@ -14,6 +14,9 @@ namespace ad {
 Var matmul(Var a, Var b);     ///< A B          (n,k)(k,m) -> (n,m)
 Var matmul_nt(Var a, Var b);  ///< A B^T        (n,k)(m,k) -> (n,m)   (Linear: x W^T)
 Var matmul_tn(Var a, Var b);  ///< A^T B        (k,n)(k,m) -> (n,m)
+/// x W^T + 1 b in one node (the bias is the GEMM's starting value; no separate add pass).
+/// x (n,k), W (m,k), b (1,m) -> (n,m).
+Var linear(Var x, Var w, Var b);
 
 // ---- ops_elementwise.cpp -------------------------------------------------------------------
 Var add(Var a, Var b);            ///< a + b, same shapes

@@ -9,10 +9,10 @@ namespace ad {
 
 namespace {
 void check_same(const char* op, const Var& a, const Var& b) {
-  check_shape(a.rows() == b.rows() && a.cols() == b.cols(), op, "shapes differ: " + shape_str(a) + " vs " + shape_str(b));
+  SUHMO_CHECK_SHAPE(a.rows() == b.rows() && a.cols() == b.cols(), op, "shapes differ: " + shape_str(a) + " vs " + shape_str(b));
 }
 void check_rowvec(const char* op, const Var& x, const Var& v) {
-  check_shape(v.rows() == 1 && v.cols() == x.cols(), op,
+  SUHMO_CHECK_SHAPE(v.rows() == 1 && v.cols() == x.cols(), op,
               "needs a (1," + std::to_string(x.cols()) + ") row vector for " + shape_str(x) + ", got " + shape_str(v));
 }
 }  // namespace

@@ -29,7 +29,7 @@ SUHMO_REGISTER_OP("hinge_fake");
 
 /// y = mean_ij (a_ij - b_ij)^2.   da += 2 (a - b) dy / n,  db -= 2 (a - b) dy / n.
 Var mse(Var a, Var b) {
-  check_shape(a.rows() == b.rows() && a.cols() == b.cols(), "mse", "shapes differ: " + shape_str(a) + " vs " + shape_str(b));
+  SUHMO_CHECK_SHAPE(a.rows() == b.rows() && a.cols() == b.cols(), "mse", "shapes differ: " + shape_str(a) + " vs " + shape_str(b));
   MatMap y = tape().new_value(1, 1);
   y(0, 0) = (a.val() - b.val()).squaredNorm() / static_cast<Real>(a.size());
   return make_op("mse", y, {a, b}, [a, b](const Node& n) {

@@ -1,5 +1,6 @@
 // Matrix products. Eigen's GEMM does the work (and its OpenMP threads under -fopenmp); the
 // backward passes are two more GEMMs, accumulated straight into the input gradients.
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 
 SUHMO_BEGIN
@@ -7,39 +8,57 @@ namespace ad {
 
 /// C = A B.   A (n,k), B (k,m), C (n,m).   dA += dC B^T,  dB += A^T dC.
 Var matmul(Var a, Var b) {
-  check_shape(a.cols() == b.rows(), "matmul", "inner sizes differ: " + shape_str(a) + " x " + shape_str(b));
+  SUHMO_CHECK_SHAPE(a.cols() == b.rows(), "matmul", "inner sizes differ: " + shape_str(a) + " x " + shape_str(b));
   MatMap c = tape().new_value(a.rows(), b.cols());
-  c.noalias() = a.val() * b.val();
+  gemm(operand(a.val()), operand(b.val()), c, false);
   return make_op("matmul", c, {a, b}, [a, b](const Node& y) {
-    if (a.requires_grad()) a.grad().noalias() += y.gradient() * b.val().transpose();
-    if (b.requires_grad()) b.grad().noalias() += a.val().transpose() * y.gradient();
+    if (a.requires_grad()) gemm(operand(y.gradient()), operand(b.val(), true), a.grad(), true);
+    if (b.requires_grad()) gemm(operand(a.val(), true), operand(y.gradient()), b.grad(), true);
   });
 }
 SUHMO_REGISTER_OP("matmul");
 
 /// C = A B^T.   A (n,k), B (m,k), C (n,m).   dA += dC B,  dB += dC^T A.
 Var matmul_nt(Var a, Var b) {
-  check_shape(a.cols() == b.cols(), "matmul_nt", "inner sizes differ: " + shape_str(a) + " x " + shape_str(b) + "^T");
+  SUHMO_CHECK_SHAPE(a.cols() == b.cols(), "matmul_nt", "inner sizes differ: " + shape_str(a) + " x " + shape_str(b) + "^T");
   MatMap c = tape().new_value(a.rows(), b.rows());
-  c.noalias() = a.val() * b.val().transpose();
+  gemm(operand(a.val()), operand(b.val(), true), c, false);
   return make_op("matmul_nt", c, {a, b}, [a, b](const Node& y) {
-    if (a.requires_grad()) a.grad().noalias() += y.gradient() * b.val();
-    if (b.requires_grad()) b.grad().noalias() += y.gradient().transpose() * a.val();
+    if (a.requires_grad()) gemm(operand(y.gradient()), operand(b.val()), a.grad(), true);
+    // dB += dC^T A: deferred and batched over all uses of a parameter within the sweep.
+    if (b.requires_grad()) tape().accumulate_weight_grad(b, y.grad, y.cols, a.val().data(), a.cols(), a.rows());
   });
 }
 SUHMO_REGISTER_OP("matmul_nt");
 
 /// C = A^T B.   A (k,n), B (k,m), C (n,m).   dA += B dC^T,  dB += A dC.
 Var matmul_tn(Var a, Var b) {
-  check_shape(a.rows() == b.rows(), "matmul_tn", "inner sizes differ: " + shape_str(a) + "^T x " + shape_str(b));
+  SUHMO_CHECK_SHAPE(a.rows() == b.rows(), "matmul_tn", "inner sizes differ: " + shape_str(a) + "^T x " + shape_str(b));
   MatMap c = tape().new_value(a.cols(), b.cols());
-  c.noalias() = a.val().transpose() * b.val();
+  gemm(operand(a.val(), true), operand(b.val()), c, false);
   return make_op("matmul_tn", c, {a, b}, [a, b](const Node& y) {
-    if (a.requires_grad()) a.grad().noalias() += b.val() * y.gradient().transpose();
-    if (b.requires_grad()) b.grad().noalias() += a.val() * y.gradient();
+    if (a.requires_grad()) gemm(operand(b.val()), operand(y.gradient(), true), a.grad(), true);
+    if (b.requires_grad()) gemm(operand(a.val()), operand(y.gradient()), b.grad(), true);
   });
 }
 SUHMO_REGISTER_OP("matmul_tn");
+
+/// Y = X W^T + 1 b.   X (n,k), W (m,k), b (1,m), Y (n,m).
+/// dX += dY W,  dW += dY^T X (deferred like matmul_nt's),  db += sum over rows of dY.
+Var linear(Var x, Var w, Var b) {
+  SUHMO_CHECK_SHAPE(x.cols() == w.cols(), "linear", "inner sizes differ: " + shape_str(x) + " x " + shape_str(w) + "^T");
+  SUHMO_CHECK_SHAPE(b.rows() == 1 && b.cols() == w.rows(), "linear",
+                    "bias " + shape_str(b) + " must be (1," + std::to_string(w.rows()) + ")");
+  MatMap y = tape().new_value(x.rows(), w.rows());
+  y.rowwise() = b.val().row(0);
+  gemm(operand(x.val()), operand(w.val(), true), y, true);
+  return make_op("linear", y, {x, w, b}, [x, w, b](const Node& n) {
+    if (x.requires_grad()) gemm(operand(n.gradient()), operand(w.val()), x.grad(), true);
+    if (w.requires_grad()) tape().accumulate_weight_grad(w, n.grad, n.cols, x.val().data(), x.cols(), x.rows());
+    if (b.requires_grad()) b.grad() += n.gradient().colwise().sum();
+  });
+}
+SUHMO_REGISTER_OP("linear");
 
 }  // namespace ad
 SUHMO_END

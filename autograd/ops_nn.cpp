@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "autograd/ops.hpp"
+#include "autograd/parallel.hpp"
 
 SUHMO_BEGIN
 namespace ad {
@@ -47,7 +48,7 @@ SUHMO_REGISTER_OP("softmax_rows");
 /// xh = (x - mu) r, y = xh * gain + bias.   x (R,C), gain and bias (1,C).
 /// With g = dy * gain:  dx = r (g - mean(g) - xh mean(g xh));  dgain += sum_rows dy xh;  dbias += sum_rows dy.
 Var layer_norm(Var x, Var gain, Var bias, Real eps) {
-  check_shape(gain.rows() == 1 && gain.cols() == x.cols() && bias.rows() == 1 && bias.cols() == x.cols(), "layer_norm",
+  SUHMO_CHECK_SHAPE(gain.rows() == 1 && gain.cols() == x.cols() && bias.rows() == 1 && bias.cols() == x.cols(), "layer_norm",
               "gain and bias must be (1," + std::to_string(x.cols()) + "), got " + shape_str(gain) + " and " + shape_str(bias));
   const Index R = x.rows(), C = x.cols();
   MatMap y = tape().new_value(R, C);
@@ -83,31 +84,29 @@ SUHMO_REGISTER_OP("layer_norm");
 /// dV += P^T dO;  dP = dO V^T;  dS = P * (dP - rowsum(dP * P));  dQ += dS K / sqrt(d);  dK += dS^T Q / sqrt(d).
 /// q (B*Tq, d), k (B*Tk, d), v (B*Tk, dv) -> (B*Tq, dv).  P is kept for the backward pass.
 Var attention(Var q, Var k, Var v, Index batch, bool causal) {
-  check_shape(batch > 0 && q.rows() % batch == 0 && k.rows() % batch == 0, "attention",
+  SUHMO_CHECK_SHAPE(batch > 0 && q.rows() % batch == 0 && k.rows() % batch == 0, "attention",
               "rows of q " + shape_str(q) + " and k " + shape_str(k) + " must be multiples of the batch " + std::to_string(batch));
-  check_shape(q.cols() == k.cols(), "attention", "q " + shape_str(q) + " and k " + shape_str(k) + " need the same width");
-  check_shape(k.rows() == v.rows(), "attention", "k " + shape_str(k) + " and v " + shape_str(v) + " need the same rows");
+  SUHMO_CHECK_SHAPE(q.cols() == k.cols(), "attention", "q " + shape_str(q) + " and k " + shape_str(k) + " need the same width");
+  SUHMO_CHECK_SHAPE(k.rows() == v.rows(), "attention", "k " + shape_str(k) + " and v " + shape_str(v) + " need the same rows");
   const Index Tq = q.rows() / batch, Tk = k.rows() / batch, dv = v.cols();
-  check_shape(!causal || Tq <= Tk, "attention", "causal attention needs at least as many keys as queries");
+  SUHMO_CHECK_SHAPE(!causal || Tq <= Tk, "attention", "causal attention needs at least as many keys as queries");
   const Real inv_sqrt_d = Real(1) / std::sqrt(static_cast<Real>(q.cols()));
   MatMap out = tape().new_value(batch * Tq, dv);
   Real* probs = tape().scratch(batch * Tq * Tk);
   Real* dscores = tape().scratch(batch * Tq * Tk);  // backward workspace, allocated with the step
-#pragma omp parallel for schedule(static) if (batch * Tq * Tk * q.cols() > 100000)
-  for (Index b = 0; b < batch; ++b) {
+  parallel_for(batch, batch * Tq * Tk * q.cols() > 100000, [&](Index b) {
     MatMap P(probs + b * Tq * Tk, Tq, Tk);
     P.noalias() = inv_sqrt_d * q.val().middleRows(b * Tq, Tq) * k.val().middleRows(b * Tk, Tk).transpose();
     softmax_rows_inplace(P, causal, Tk - Tq);
     out.middleRows(b * Tq, Tq).noalias() = P * v.val().middleRows(b * Tk, Tk);
-  }
+  });
   return make_op("attention", out, {q, k, v}, [q, k, v, batch, Tq, Tk, probs, dscores, inv_sqrt_d](const Node& n) {
     MatMap dout = n.gradient();
-#pragma omp parallel for schedule(static) if (batch * Tq * Tk * q.cols() > 100000)
-    for (Index b = 0; b < batch; ++b) {
+    parallel_for(batch, batch * Tq * Tk * q.cols() > 100000, [&](Index b) {
       MatMap P(probs + b * Tq * Tk, Tq, Tk);
       auto dO = dout.middleRows(b * Tq, Tq);
       if (v.requires_grad()) v.grad().middleRows(b * Tk, Tk).noalias() += P.transpose() * dO;
-      if (!q.requires_grad() && !k.requires_grad()) continue;
+      if (!q.requires_grad() && !k.requires_grad()) return;
       MatMap dS(dscores + b * Tq * Tk, Tq, Tk);
       dS.noalias() = dO * v.val().middleRows(b * Tk, Tk).transpose();  // dP, turned into dS in place
       for (Index i = 0; i < Tq; ++i) {
@@ -116,7 +115,7 @@ Var attention(Var q, Var k, Var v, Index batch, bool causal) {
       }
       if (q.requires_grad()) q.grad().middleRows(b * Tq, Tq).noalias() += inv_sqrt_d * dS * k.val().middleRows(b * Tk, Tk);
       if (k.requires_grad()) k.grad().middleRows(b * Tk, Tk).noalias() += inv_sqrt_d * dS.transpose() * q.val().middleRows(b * Tq, Tq);
-    }
+    });
   });
 }
 SUHMO_REGISTER_OP("attention");

@@ -7,7 +7,7 @@ namespace ad {
 
 namespace {
 void check_pairs(const char* op, const Var& x) {
-  check_shape(x.rows() % 2 == 0, op, "needs an even number of rows (pairs of samples), got " + shape_str(x));
+  SUHMO_CHECK_SHAPE(x.rows() % 2 == 0, op, "needs an even number of rows (pairs of samples), got " + shape_str(x));
 }
 }  // namespace
 

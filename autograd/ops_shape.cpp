@@ -23,10 +23,10 @@ VarList arena_copy(const std::vector<Var>& parts) {
 
 /// y = [x_1 x_2 ... x_n] side by side.   x_i (R,C_i) -> (R, sum C_i).   dx_i += its block of dy.
 Var concat_cols(const std::vector<Var>& parts) {
-  check_shape(!parts.empty(), "concat_cols", "no inputs");
+  SUHMO_CHECK_SHAPE(!parts.empty(), "concat_cols", "no inputs");
   Index rows = parts[0].rows(), cols = 0;
   for (const Var& p : parts) {
-    check_shape(p.rows() == rows, "concat_cols", "row counts differ: " + shape_str(parts[0]) + " vs " + shape_str(p));
+    SUHMO_CHECK_SHAPE(p.rows() == rows, "concat_cols", "row counts differ: " + shape_str(parts[0]) + " vs " + shape_str(p));
     cols += p.cols();
   }
   MatMap y = tape().new_value(rows, cols);
@@ -49,10 +49,10 @@ SUHMO_REGISTER_OP("concat_cols");
 
 /// y = [x_1; x_2; ...; x_n] stacked.   x_i (R_i,C) -> (sum R_i, C).   dx_i += its block of dy.
 Var concat_rows(const std::vector<Var>& parts) {
-  check_shape(!parts.empty(), "concat_rows", "no inputs");
+  SUHMO_CHECK_SHAPE(!parts.empty(), "concat_rows", "no inputs");
   Index rows = 0, cols = parts[0].cols();
   for (const Var& p : parts) {
-    check_shape(p.cols() == cols, "concat_rows", "column counts differ: " + shape_str(parts[0]) + " vs " + shape_str(p));
+    SUHMO_CHECK_SHAPE(p.cols() == cols, "concat_rows", "column counts differ: " + shape_str(parts[0]) + " vs " + shape_str(p));
     rows += p.rows();
   }
   MatMap y = tape().new_value(rows, cols);
@@ -74,20 +74,18 @@ Var concat_rows(const std::vector<Var>& parts) {
 SUHMO_REGISTER_OP("concat_rows");
 
 /// y = x[first : first+count, :].   dx[first : first+count, :] += dy.
+/// A view: y's value and gradient are x's rows (no copy), so consumers of y accumulate straight
+/// into x's gradient and y itself has nothing to do in the backward pass.
 Var slice_rows(Var x, Index first, Index count) {
-  check_shape(first >= 0 && count >= 0 && first + count <= x.rows(), "slice_rows",
+  SUHMO_CHECK_SHAPE(first >= 0 && count >= 0 && first + count <= x.rows(), "slice_rows",
               "rows [" + std::to_string(first) + ", " + std::to_string(first + count) + ") out of " + shape_str(x));
-  MatMap y = tape().new_value(count, x.cols());
-  y = x.val().middleRows(first, count);
-  return make_op("slice_rows", y, {x}, [x, first, count](const Node& n) {
-    x.grad().middleRows(first, count) += n.gradient();
-  });
+  return tape().view_rows(x, first, count, "slice_rows");
 }
 SUHMO_REGISTER_OP("slice_rows");
 
 /// y = x[:, first : first+count].   dx[:, first : first+count] += dy.
 Var slice_cols(Var x, Index first, Index count) {
-  check_shape(first >= 0 && count >= 0 && first + count <= x.cols(), "slice_cols",
+  SUHMO_CHECK_SHAPE(first >= 0 && count >= 0 && first + count <= x.cols(), "slice_cols",
               "cols [" + std::to_string(first) + ", " + std::to_string(first + count) + ") out of " + shape_str(x));
   MatMap y = tape().new_value(x.rows(), count);
   y = x.val().middleCols(first, count);
@@ -101,7 +99,7 @@ SUHMO_REGISTER_OP("slice_cols");
 /// (rows gathered more than once accumulate, sequentially, so the result is deterministic).
 Var gather_rows(Var x, const Index* index, Index count) {
   for (Index i = 0; i < count; ++i)
-    check_shape(index[i] >= 0 && index[i] < x.rows(), "gather_rows",
+    SUHMO_CHECK_SHAPE(index[i] >= 0 && index[i] < x.rows(), "gather_rows",
                 "index " + std::to_string(index[i]) + " out of " + shape_str(x));
   MatMap y = tape().new_value(count, x.cols());
   for (Index i = 0; i < count; ++i) y.row(i) = x.val().row(index[i]);
@@ -123,7 +121,7 @@ SUHMO_REGISTER_OP("transpose");
 
 /// y = x read in row-major order as (rows, cols).   dx += dy read back as x's shape.
 Var reshape(Var x, Index rows, Index cols) {
-  check_shape(rows * cols == x.size(), "reshape", "cannot view " + shape_str(x) + " as " + shape_str(rows, cols));
+  SUHMO_CHECK_SHAPE(rows * cols == x.size(), "reshape", "cannot view " + shape_str(x) + " as " + shape_str(rows, cols));
   MatMap y = tape().new_value(rows, cols);
   std::memcpy(y.data(), x.val().data(), sizeof(Real) * static_cast<std::size_t>(x.size()));
   return make_op("reshape", y, {x}, [x](const Node& n) {

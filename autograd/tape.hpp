@@ -30,6 +30,10 @@ struct Node {
   Real* grad = nullptr;  // null when no gradient flows through this node
   Index rows = 0, cols = 0;
   const char* op = "leaf";
+  /// The gradient is parameter memory that nothing reads during a reverse sweep (parameter leaves
+  /// and row views of them), so weight-gradient products into it may be deferred and batched
+  /// (Tape::accumulate_weight_grad).
+  bool accumulate_only = false;
 
   MatMap value() const { return MatMap(val, rows, cols); }
   MatMap gradient() const { return MatMap(grad, rows, cols); }
@@ -67,6 +71,11 @@ std::string shape_str(Index rows, Index cols);
 inline std::string shape_str(const Var& v) { return shape_str(v.rows(), v.cols()); }
 /// Throws ShapeError("op: what (shapes...)") unless `ok`.
 void check_shape(bool ok, const char* op, const std::string& what);
+/// check_shape that builds its message only on failure (hot paths: no string work per op call).
+#define SUHMO_CHECK_SHAPE(ok, op, what)                                   \
+  do {                                                                    \
+    if (!(ok)) ::suhmo::ad::check_shape(false, op, what);                 \
+  } while (0)
 
 class Tape {
  public:
@@ -92,6 +101,19 @@ class Tape {
   /// A leaf over external memory (parameters): value and gradient are not copied, so backward
   /// accumulates straight into `grad`. Pass grad = nullptr for a frozen parameter.
   Var external(Real* val, Real* grad, Index rows, Index cols);
+
+  /// Rows [first, first+count) of `parent` as a node of their own that aliases the parent's value
+  /// and (when it has one) gradient: no copy, and gradients flowing into the view land in the
+  /// parent's directly. Row slices of a row-major matrix are contiguous, so this is exact.
+  Var view_rows(Var parent, Index first, Index count, const char* op);
+
+  /// grad(w) (out,in) += dy^T x, with dy (rows,out) and x (rows,in) given by pointer and row
+  /// stride. Called from backward passes for weight gradients. When w's gradient is parameter
+  /// memory (Node::accumulate_only) the product is deferred to the end of the sweep and all the
+  /// products into the same w are done as one GEMM over the stacked rows (a recurrent layer's
+  /// T small-K products become one large-K product); otherwise it happens now. dy and x must stay
+  /// valid until the sweep ends (tape memory does).
+  void accumulate_weight_grad(Var w, const Real* dy, Index dy_stride, const Real* x, Index x_stride, Index rows);
 
   /// Records a node whose value is `value` (from new_value) and whose backward calls
   /// `backward(node)`. The node gets a zeroed gradient and joins the tape only if gradients are
@@ -130,9 +152,30 @@ class Tape {
     void backward() override { fn(static_cast<const Node&>(*this)); }
   };
 
+  void flush_weight_grads();
+
   Arena arena_;
   std::vector<Node*> nodes_;  // recorded nodes, creation (= topological) order
   bool grad_enabled_ = true;
+
+  // Deferred weight-gradient products of the running sweep, grouped by gradient buffer. The
+  // vectors keep their capacity, so after the first step the sweep allocates nothing.
+  struct DeferredProduct {
+    const Real* dy;
+    Index dy_stride;
+    const Real* x;
+    Index x_stride;
+    Index rows;
+  };
+  struct DeferredGroup {
+    Real* grad = nullptr;
+    Index out = 0, in = 0;
+    std::vector<DeferredProduct> products;
+  };
+  std::vector<DeferredGroup> deferred_;
+  std::size_t deferred_groups_ = 0;
+  bool in_sweep_ = false;
+  std::vector<Real> stage_dy_, stage_x_;
 };
 
 /// The calling thread's tape. Ops record here.

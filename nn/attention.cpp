@@ -28,7 +28,7 @@ void KVCache::grow(Index capacity) {
 }
 
 void KVCache::append(const Eigen::Ref<const Mat>& k, const Eigen::Ref<const Mat>& v) {
-  ad::check_shape(k.rows() == batch_ && k.cols() == width_ && v.rows() == batch_ && v.cols() == width_, "KVCache::append",
+  SUHMO_CHECK_SHAPE(k.rows() == batch_ && k.cols() == width_ && v.rows() == batch_ && v.cols() == width_, "KVCache::append",
                   "expects (" + std::to_string(batch_) + "x" + std::to_string(width_) + ") keys and values");
   if (length_ == capacity_) grow(2 * capacity_);  // doubling: amortised O(1) per step
   for (Index b = 0; b < batch_; ++b) {
@@ -63,7 +63,7 @@ Var Attention::attend_projected(Var q, Var k, Var v, Index batch, bool causal) {
 }
 
 Var Attention::decode(Var x_q, Var x_kv, KVCache& cache) {
-  ad::check_shape(!ad::tape().grad_enabled(), "Attention::decode", "is for generation: call it under NoGrad");
+  SUHMO_CHECK_SHAPE(!ad::tape().grad_enabled(), "Attention::decode", "is for generation: call it under NoGrad");
   const Index B = x_q.rows();
   if (cache.length() == 0 && cache.batch() != B) cache.reset(B, width_);
   Var q = project(x_q, 0), k = project(x_kv, 1), v = project(x_kv, 2);
@@ -82,7 +82,7 @@ Var Attention::decode(Var x_q, Var x_kv, KVCache& cache) {
 }
 
 Var pair_swap_sequences(Var x, Index batch) {
-  ad::check_shape(batch % 2 == 0 && x.rows() % batch == 0, "pair_swap_sequences",
+  SUHMO_CHECK_SHAPE(batch % 2 == 0 && x.rows() % batch == 0, "pair_swap_sequences",
                   ad::shape_str(x) + " does not hold an even batch of " + std::to_string(batch) + " sequences");
   const Index T = x.rows() / batch;
   Index* index = ad::tape().scratch_array<Index>(static_cast<std::size_t>(x.rows()));

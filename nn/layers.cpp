@@ -18,7 +18,7 @@ Var LeakyReLU::operator()(Var x) const { return ad::leaky_relu(x, slope); }
 
 MLP::MLP(ParamStore& store, const std::string& name, const std::vector<Index>& widths, Rng& rng, MLPOptions options)
     : Module(store, name), act_{options.slope} {
-  ad::check_shape(widths.size() >= 2, "MLP", name + " needs at least input and output widths");
+  SUHMO_CHECK_SHAPE(widths.size() >= 2, "MLP", name + " needs at least input and output widths");
   LinearOptions lin{true, options.init, options.spectral_norm};
   // nn.Sequential numbering: Linear, [LayerNorm], LeakyReLU per hidden layer, then the last Linear.
   int position = 0;

@@ -47,9 +47,8 @@ Var Linear::effective_weight() {
 }
 
 Var Linear::operator()(Var x) {
-  ad::check_shape(x.cols() == in_, "Linear", name() + " expects " + std::to_string(in_) + " input columns, got " + ad::shape_str(x));
-  Var y = ad::matmul_nt(x, effective_weight());
-  return options_.bias ? ad::add_rowvec(y, bias_.var()) : y;
+  SUHMO_CHECK_SHAPE(x.cols() == in_, "Linear", name() + " expects " + std::to_string(in_) + " input columns, got " + ad::shape_str(x));
+  return options_.bias ? ad::linear(x, effective_weight(), bias_.var()) : ad::matmul_nt(x, effective_weight());
 }
 
 Var spectral_normalize(Var w, const Real* u, const Real* v) {

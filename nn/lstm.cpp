@@ -2,7 +2,9 @@
 
 #include <cmath>
 
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
+#include "autograd/parallel.hpp"
 
 SUHMO_BEGIN
 namespace nn {
@@ -10,77 +12,168 @@ namespace nn {
 namespace {
 using Strided = Eigen::Map<const Mat, 0, Eigen::OuterStride<>>;
 using StridedMut = Eigen::Map<Mat, 0, Eigen::OuterStride<>>;
-
-Real sigmoid(Real x) { return Real(1) / (Real(1) + std::exp(-x)); }
+using Arr = Eigen::Map<Eigen::Array<Real, Eigen::Dynamic, 1>>;
+using ConstArr = Eigen::Map<const Eigen::Array<Real, Eigen::Dynamic, 1>>;
+using ad::kParallelElements;
 }  // namespace
 
 Var lstm_cell(Var x_proj, Var state, Var w_hh) {
   const Index B = state.rows(), H = w_hh.cols();
-  ad::check_shape(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_cell",
+  SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_cell",
                   "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
-  ad::check_shape(x_proj.rows() == B && x_proj.cols() == 4 * H, "lstm_cell",
+  SUHMO_CHECK_SHAPE(x_proj.rows() == B && x_proj.cols() == 4 * H, "lstm_cell",
                   "input projection " + ad::shape_str(x_proj) + " must be " + ad::shape_str(B, 4 * H));
   ad::Tape& tp = ad::tape();
   MatMap out = tp.new_value(B, 2 * H);
   MatMap act(tp.scratch(B * 4 * H), B, 4 * H);  // gate activations [i f g o], kept for backward
   MatMap tanh_c(tp.scratch(B * H), B, H);
   Strided h_prev(state.val().data(), B, H, Eigen::OuterStride<>(2 * H));
-  Strided c_prev(state.val().data() + H, B, H, Eigen::OuterStride<>(2 * H));
 
   act = x_proj.val();
-  act.noalias() += h_prev * w_hh.val().transpose();
-  for (Index b = 0; b < B; ++b) {
+  ad::gemm(ad::operand(h_prev), ad::operand(w_hh.val(), true), act, true);
+  const Real* sv = state.val().data();
+  // Rows go parallel only when there is enough work to pay for waking the OpenMP team.
+  ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
     Real* a = act.row(b).data();
-    Real* h = out.row(b).data();
-    Real* c = h + H;
-    const Real* cp = c_prev.row(b).data();
-    for (Index j = 0; j < H; ++j) {
-      Real i = sigmoid(a[j]), f = sigmoid(a[H + j]), g = std::tanh(a[2 * H + j]), o = sigmoid(a[3 * H + j]);
-      a[j] = i, a[H + j] = f, a[2 * H + j] = g, a[3 * H + j] = o;
-      c[j] = f * cp[j] + i * g;
-      tanh_c(b, j) = std::tanh(c[j]);
-      h[j] = o * tanh_c(b, j);
-    }
-  }
+    Arr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H);
+    Arr h(out.row(b).data(), H), c(out.row(b).data() + H, H), tc(tanh_c.row(b).data(), H);
+    ConstArr cp(sv + b * 2 * H + H, H);
+    // Vectorised (Eigen's SIMD exp / tanh): sigmoid(x) = 1 / (1 + e^-x).
+    i = (Real(1) + (-i).exp()).inverse();
+    f = (Real(1) + (-f).exp()).inverse();
+    o = (Real(1) + (-o).exp()).inverse();
+    g = g.tanh();
+    c = f * cp + i * g;
+    tc = c.tanh();
+    h = o * tc;
+  });
   Real* dgates = tp.scratch(B * 4 * H);  // backward workspace, allocated with the step
   return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
     const Index B = act.rows(), H = act.cols() / 4;
     MatMap dg(dgates, B, 4 * H);
-    Strided c_prev(state.val().data() + H, B, H, Eigen::OuterStride<>(2 * H));
-    for (Index b = 0; b < B; ++b) {
+    const Real* sv = state.val().data();
+    Real* sg = state.requires_grad() ? state.grad().data() : nullptr;
+    const Real* ng = n.grad;
+    ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
       const Real* a = act.row(b).data();
-      const Real* dh = n.grad + b * 2 * H;
-      const Real* dc_out = dh + H;
+      ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tanh_c.row(b).data(), H);
+      ConstArr dh(ng + b * 2 * H, H), dc_out(ng + b * 2 * H + H, H), cp(sv + b * 2 * H + H, H);
       Real* d = dg.row(b).data();
-      for (Index j = 0; j < H; ++j) {
-        Real i = a[j], f = a[H + j], g = a[2 * H + j], o = a[3 * H + j], tc = tanh_c(b, j);
-        Real dc = dc_out[j] + dh[j] * o * (Real(1) - tc * tc);
-        d[j] = dc * g * i * (Real(1) - i);
-        d[H + j] = dc * c_prev(b, j) * f * (Real(1) - f);
-        d[2 * H + j] = dc * i * (Real(1) - g * g);
-        d[3 * H + j] = dh[j] * tc * o * (Real(1) - o);
-      }
-    }
+      Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
+      // dc = dc' + dh' o (1 - tanh^2 c'), kept in the d_o block until that block is written.
+      dout = dc_out + dh * o * (Real(1) - tc * tc);
+      di = dout * g * i * (Real(1) - i);
+      df = dout * cp * f * (Real(1) - f);
+      dgg = dout * i * (Real(1) - g * g);
+      if (sg != nullptr) Arr(sg + b * 2 * H + H, H) += dout * f;  // dc_prev += dc f
+      dout = dh * tc * o * (Real(1) - o);
+    });
     if (x_proj.requires_grad()) x_proj.grad() += dg;
-    if (w_hh.requires_grad()) {
-      Strided h_prev(state.val().data(), B, H, Eigen::OuterStride<>(2 * H));
-      w_hh.grad().noalias() += dg.transpose() * h_prev;
-    }
-    if (state.requires_grad()) {
-      StridedMut dh_prev(state.grad().data(), B, H, Eigen::OuterStride<>(2 * H));
-      StridedMut dc_prev(state.grad().data() + H, B, H, Eigen::OuterStride<>(2 * H));
-      dh_prev.noalias() += dg * w_hh.val();
-      for (Index b = 0; b < B; ++b) {
-        const Real* dh = n.grad + b * 2 * H;
-        for (Index j = 0; j < H; ++j) {
-          Real dc = dh[H + j] + dh[j] * act(b, 3 * H + j) * (Real(1) - tanh_c(b, j) * tanh_c(b, j));
-          dc_prev(b, j) += dc * act(b, H + j);
-        }
-      }
+    // dW_hh += dgates^T h_prev: deferred, one GEMM over all steps of the sequence.
+    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, sv, 2 * H, B);
+    if (sg != nullptr) {
+      StridedMut dh_prev(sg, B, H, Eigen::OuterStride<>(2 * H));
+      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
     }
   });
 }
 SUHMO_REGISTER_OP("lstm_cell");
+
+namespace {
+/// One step's gate activations in place and the new state: a (B,4H) pre-activations -> [i f g o];
+/// c_prev rows at cp (stride cps); writes h (stride hs), c (stride cs) and tanh(c) (stride H).
+void cell_forward(Index B, Index H, Real* act, const Real* cp, Index cps, Real* h, Index hs, Real* c, Index cs, Real* tanh_c) {
+  ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
+    Real* a = act + b * 4 * H;
+    Arr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H);
+    Arr hh(h + b * hs, H), cc(c + b * cs, H), tc(tanh_c + b * H, H);
+    ConstArr cpr(cp + b * cps, H);
+    i = (Real(1) + (-i).exp()).inverse();
+    f = (Real(1) + (-f).exp()).inverse();
+    o = (Real(1) + (-o).exp()).inverse();
+    g = g.tanh();
+    cc = f * cpr + i * g;
+    tc = cc.tanh();
+    hh = o * tc;
+  });
+}
+}  // namespace
+
+Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps) {
+  const Index B = state.rows(), H = w_hh.cols();
+  SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_sequence",
+                    "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
+  SUHMO_CHECK_SHAPE(steps > 0 && x_proj.rows() == steps * B && x_proj.cols() == 4 * H, "lstm_sequence",
+                    "input projection " + ad::shape_str(x_proj) + " must be " + ad::shape_str(steps * B, 4 * H));
+  ad::Tape& tp = ad::tape();
+  const Index T = steps;
+  MatMap out = tp.new_value(B, 2 * H);
+  // Kept for the backward pass: h_0..h_{T-1} and c_0..c_T (contiguous, one (B,H) block per
+  // step), gate activations and tanh(c) of every step.
+  Real* hs = tp.scratch(T * B * H);
+  Real* cs = tp.scratch((T + 1) * B * H);
+  Real* act = tp.scratch(T * B * 4 * H);
+  Real* tanh_c = tp.scratch(T * B * H);
+  const Real* sv = state.val().data();
+  for (Index b = 0; b < B; ++b) {
+    std::copy(sv + b * 2 * H, sv + b * 2 * H + H, hs + b * H);
+    std::copy(sv + b * 2 * H + H, sv + b * 2 * H + 2 * H, cs + b * H);
+  }
+  std::copy(x_proj.val().data(), x_proj.val().data() + T * B * 4 * H, act);
+  for (Index t = 0; t < T; ++t) {
+    Real* a = act + t * B * 4 * H;
+    const Real* h_prev = hs + t * B * H;
+    ad::gemm({h_prev, B, H, H, false}, ad::operand(w_hh.val(), true), a, 4 * H, true);
+    const bool last = t + 1 == T;
+    // The new h goes to the next step's block, or (last step) straight into the output.
+    Real* h_next = last ? out.data() : hs + (t + 1) * B * H;
+    cell_forward(B, H, a, cs + t * B * H, H, h_next, last ? 2 * H : H, cs + (t + 1) * B * H, H, tanh_c + t * B * H);
+  }
+  for (Index b = 0; b < B; ++b) std::copy(cs + T * B * H + b * H, cs + T * B * H + (b + 1) * H, out.data() + b * 2 * H + H);
+  Real* dgates = tp.scratch(T * B * 4 * H);  // backward workspace
+  Real* dhc = tp.scratch(2 * B * H);         // running dh, dc of the step being undone
+  return ad::make_op("lstm_sequence", out, {x_proj, state, w_hh},
+                     [x_proj, state, w_hh, T, B, H, hs, cs, act, tanh_c, dgates, dhc](const ad::Node& n) {
+    Real* dh = dhc;
+    Real* dc = dhc + B * H;
+    for (Index b = 0; b < B; ++b) {
+      std::copy(n.grad + b * 2 * H, n.grad + b * 2 * H + H, dh + b * H);
+      std::copy(n.grad + b * 2 * H + H, n.grad + (b + 1) * 2 * H, dc + b * H);
+    }
+    for (Index t = T - 1; t >= 0; --t) {
+      const Real* at = act + t * B * 4 * H;
+      const Real* tct = tanh_c + t * B * H;
+      const Real* cpt = cs + t * B * H;
+      Real* dgt = dgates + t * B * 4 * H;
+      ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
+        const Real* a = at + b * 4 * H;
+        ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tct + b * H, H), cp(cpt + b * H, H);
+        Arr dhb(dh + b * H, H), dcb(dc + b * H, H);
+        Real* d = dgt + b * 4 * H;
+        Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
+        dcb += dhb * o * (Real(1) - tc * tc);  // dc of this step's c
+        di = dcb * g * i * (Real(1) - i);
+        df = dcb * cp * f * (Real(1) - f);
+        dgg = dcb * i * (Real(1) - g * g);
+        dout = dhb * tc * o * (Real(1) - o);
+        dcb *= f;  // -> dc of the previous step's c
+      });
+      // dh of the previous step: dgates_t W_hh (its h fed only this step's gates).
+      if (t > 0 || state.requires_grad())
+        ad::gemm({dgt, B, 4 * H, 4 * H, false}, ad::operand(w_hh.val()), dh, H, false);
+    }
+    if (x_proj.requires_grad()) x_proj.grad() += MatMap(dgates, T * B, 4 * H);
+    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, hs, H, T * B);
+    if (state.requires_grad()) {
+      Real* sg = state.grad().data();
+      for (Index b = 0; b < B; ++b) {
+        Arr(sg + b * 2 * H, H) += ConstArr(dh + b * H, H);
+        Arr(sg + b * 2 * H + H, H) += ConstArr(dc + b * H, H);
+      }
+    }
+  });
+}
+SUHMO_REGISTER_OP("lstm_sequence");
 
 Var lstm_hidden(Var state) { return ad::slice_cols(state, 0, state.cols() / 2); }
 
@@ -95,24 +188,26 @@ LSTM::LSTM(ParamStore& store, const std::string& name, Index input, Index hidden
 }
 
 Var LSTM::project_input(Var x) {
-  ad::check_shape(x.cols() == input_, "LSTM", name() + " expects " + std::to_string(input_) + " input columns, got " + ad::shape_str(x));
+  SUHMO_CHECK_SHAPE(x.cols() == input_, "LSTM", name() + " expects " + std::to_string(input_) + " input columns, got " + ad::shape_str(x));
   Var bias = ad::add(b_ih_.var(), b_hh_.var());
-  return ad::add_rowvec(ad::matmul_nt(x, w_ih_.var()), bias);
+  return ad::linear(x, w_ih_.var(), bias);
 }
 
 Var LSTM::step_projected(Var x_proj, Var state) { return lstm_cell(x_proj, state, w_hh_.var()); }
 
 Var LSTM::run(Var x, Index steps, Var state) {
-  ad::check_shape(steps > 0 && x.rows() % steps == 0, "LSTM::run",
+  SUHMO_CHECK_SHAPE(steps > 0 && x.rows() % steps == 0, "LSTM::run",
                   "rows of " + ad::shape_str(x) + " are not a multiple of " + std::to_string(steps) + " steps");
   const Index B = x.rows() / steps;
-  Var proj = project_input(x);
-  Var w_hh = w_hh_.var();
-  for (Index t = 0; t < steps; ++t) state = lstm_cell(ad::slice_rows(proj, t * B, B), state, w_hh);
-  return state;
+  (void)B;
+  return lstm_sequence(project_input(x), state, w_hh_.var(), steps);
 }
 
-Var LSTM::zero_state(Index batch) const { return ad::tape().constant(Mat::Zero(batch, 2 * hidden_)); }
+Var LSTM::zero_state(Index batch) const {
+  MatMap z = ad::tape().new_value(batch, 2 * hidden_);  // no heap temporary
+  z.setZero();
+  return ad::tape().constant(z);
+}
 
 }  // namespace nn
 SUHMO_END

@@ -20,6 +20,12 @@ namespace nn {
 /// x_proj (B,4H), state (B,2H), w_hh (4H,H).
 Var lstm_cell(Var x_proj, Var state, Var w_hh);
 
+/// A whole sequence of fused LSTM steps in one node: x_proj (T*B,4H) time-major (rows t*B..t*B+B-1
+/// are step t's input projection), state (B,2H), w_hh (4H,H) -> the final [h | c] (B,2H).
+/// The same values as T lstm_cell steps, but the backward writes every step's gate gradients
+/// into one (T*B,4H) block: dx_proj is that block, and dW_hh is one GEMM over all T*B rows.
+Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps);
+
 /// h of a [h | c] state: (B,2H) -> (B,H).
 Var lstm_hidden(Var state);
 

@@ -64,6 +64,7 @@ const std::vector<OpRow>& op_table() {
       {"matmul", {{3, 4}, {4, 5}}, {}, [](auto& x) { return matmul(x[0], x[1]); }},
       {"matmul_nt", {{3, 4}, {5, 4}}, {}, [](auto& x) { return matmul_nt(x[0], x[1]); }},
       {"matmul_tn", {{4, 3}, {4, 5}}, {}, [](auto& x) { return matmul_tn(x[0], x[1]); }},
+      {"linear", {{3, 4}, {5, 4}, {1, 5}}, {}, [](auto& x) { return linear(x[0], x[1], x[2]); }},
       {"add", {{3, 4}, {3, 4}}, {}, [](auto& x) { return add(x[0], x[1]); }},
       {"sub", {{3, 4}, {3, 4}}, {}, [](auto& x) { return sub(x[0], x[1]); }},
       {"mul", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mul(x[0], x[1]); }},
@@ -105,6 +106,7 @@ const std::vector<OpRow>& op_table() {
       {"mse", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mse(x[0], x[1]); }},
       // nn/ ops
       {"lstm_cell", {{2, 12}, {2, 6}, {12, 3}}, {}, [](auto& x) { return nn::lstm_cell(x[0], x[1], x[2]); }},
+      {"lstm_sequence", {{6, 12}, {2, 6}, {12, 3}}, {}, [](auto& x) { return nn::lstm_sequence(x[0], x[1], x[2], 3); }},
       {"spectral_normalize", {{3, 4}}, {}, [](auto& x) { return nn::spectral_normalize(x[0], kSpectralU, kSpectralV); }},
   };
   return rows;
