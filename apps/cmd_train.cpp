@@ -75,13 +75,16 @@ std::string csv_row(const models::StepStats& s, double seconds) {
 }
 
 /// On resume the CSV keeps exactly the rows up to the checkpoint's iteration, so a resumed log
-/// equals an uninterrupted one.
+/// equals an uninterrupted one. A run killed (SIGKILL, power loss) after its last checkpoint can
+/// leave further rows and a half-written last line; a line without its '\n' is dropped, since
+/// its leading digits are not the iteration it was ("1" of "13,...").
 void truncate_csv(const std::string& path, std::int64_t iteration) {
   std::ifstream in(path);
   std::ostringstream kept;
   std::string line;
   bool header = true;
   while (std::getline(in, line)) {
+    if (in.eof()) break;  // no '\n' after this line: cut short by a kill
     if (header) {
       kept << line << "\n";
       header = false;
@@ -91,6 +94,15 @@ void truncate_csv(const std::string& path, std::int64_t iteration) {
   }
   if (header) kept << kCsvHeader;
   data::write_file_atomic(path, kept.str());
+}
+
+/// The log must be on disk before a checkpoint that claims its rows: a failed write (disk full)
+/// stops the run with the previous checkpoint, which matches what the log holds.
+void flush_csv(std::ofstream& csv, const std::string& run, std::int64_t last_saved) {
+  csv.flush();
+  if (!csv)
+    throw std::runtime_error("cannot append to " + losses_path(run) + " (disk full?); stopped, the last checkpoint (iteration " +
+                             std::to_string(last_saved) + ") is kept in " + checkpoint_path(run));
 }
 
 void save(const std::string& run, const models::Trainer& trainer) {
@@ -155,10 +167,16 @@ int run_train(int argc, char** argv) {
   if (resume) {
     if (!fs::exists(checkpoint_path(run))) throw std::runtime_error(checkpoint_path(run) + ": nothing to resume (no checkpoint)");
     nn::Checkpoint c = nn::load_checkpoint(checkpoint_path(run));
-    m = ModelConfig::parse(c.config);
+    if (c.kind != models::kCheckpointKind)
+      throw nn::CheckpointError(checkpoint_path(run) + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
     auto it = c.extra.find("train_config");
     if (it == c.extra.end()) throw nn::CheckpointError(checkpoint_path(run) + ": no training configuration");
-    t = TrainConfig::parse(it->second);
+    try {
+      m = ModelConfig::parse(c.config);
+      t = TrainConfig::parse(it->second);
+    } catch (const std::invalid_argument& e) {
+      throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
+    }
     for (const char* flag : {"variant", "hidden", "embed", "embed-d", "batch", "lr-g", "lr-d", "windows", "pred-len", "max-observed"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
@@ -240,25 +258,28 @@ int run_train(int argc, char** argv) {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   std::ofstream csv(losses_path(run), std::ios::app);
+  if (!csv) throw std::runtime_error("cannot open " + losses_path(run) + " for appending");
   const bool tty = isatty(fileno(stdout));
   const bool quiet = a.count("quiet") > 0;
   const auto start = std::chrono::steady_clock::now();
   const std::int64_t first = trainer.iteration();
+  std::int64_t last_saved = first;  // iteration of the checkpoint on disk
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   while (trainer.iteration() < t.iters) {
     models::StepStats s = trainer.step();
     if (!s.finite()) {
       std::fprintf(stderr, "%s: error: non-finite loss at iteration %lld (D %g, G %g); stopped, the last good checkpoint "
                    "(iteration %lld) is kept in %s\n", argv[0], static_cast<long long>(s.iteration), s.d_loss, s.g_loss,
-                   static_cast<long long>((s.iteration - 1) / every * every), checkpoint_path(run).c_str());
+                   static_cast<long long>(last_saved), checkpoint_path(run).c_str());
       return 1;
     }
     csv << csv_row(s, elapsed());
     const std::int64_t done = trainer.iteration() - first;
     const bool last = trainer.iteration() == t.iters;
     if (trainer.iteration() % every == 0 || last) {
-      csv.flush();
+      flush_csv(csv, run, last_saved);
       save(run, trainer);
+      last_saved = trainer.iteration();
     }
     if (!quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
       double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
@@ -269,7 +290,7 @@ int run_train(int argc, char** argv) {
       std::fflush(stdout);
     }
     if (g_stop_signal != 0 || (budget > 0 && elapsed() >= budget)) {
-      csv.flush();
+      flush_csv(csv, run, last_saved);
       save(run, trainer);
       bool signalled = g_stop_signal != 0;
       std::printf("\n%s at iteration %lld; checkpoint saved in %s (continue with --resume)\n",

@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "media/atomic_file.hpp"
+#include "data/atomic_file.hpp"
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STB_IMAGE_IMPLEMENTATION
@@ -29,12 +29,19 @@
 namespace suhmo::media {
 
 namespace {
+void append_bytes(void* context, void* data, int size) {
+  static_cast<std::string*>(context)->append(static_cast<const char*>(data), static_cast<std::size_t>(size));
+}
+
+// Encoded in memory and written with write_file_atomic, which checks every write, fsyncs and
+// renames: stbi_write_png ignores fwrite/fclose errors, so on a full disk it reported success
+// for a truncated file, which the rename then put under the final name (issue 7).
 void write_png_bytes(const std::string& path, const std::uint8_t* px, int w, int h, int comp) {
   if (w <= 0 || h <= 0) throw std::runtime_error("cannot write " + path + ": empty image");
-  AtomicFile out(path);
-  if (stbi_write_png(out.temp_path().c_str(), w, h, comp, px, w * comp) == 0)
-    throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-  out.commit();
+  std::string png;
+  if (stbi_write_png_to_func(append_bytes, &png, w, h, comp, px, w * comp) == 0)
+    throw std::runtime_error("cannot write " + path + ": PNG encoding failed");
+  data::write_file_atomic(path, png);
 }
 }  // namespace
 

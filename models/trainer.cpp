@@ -40,14 +40,23 @@ TrainConfig TrainConfig::parse(const std::string& text) {
       throw std::invalid_argument(std::string("train config: '") + key + "' is not a number");
     }
   };
+  // Integers are checked before the cast: a double outside the target's range (or NaN) makes
+  // static_cast undefined behaviour (found by fuzz/fuzz_checkpoint, issue 7).
+  auto integer = [&](const char* key, double lo, double hi) {
+    const double v = num(key);
+    if (!(v >= lo && v <= hi) || v != std::floor(v))
+      throw std::invalid_argument(std::string("train config: '") + key + "' must be an integer in [" +
+                                  std::to_string(static_cast<long long>(lo)) + ", " + std::to_string(static_cast<long long>(hi)) + "]");
+    return v;
+  };
   TrainConfig c;
-  c.batch = static_cast<int>(num("batch"));
-  c.iters = static_cast<std::int64_t>(num("iters"));
+  c.batch = static_cast<int>(integer("batch", 0, 1 << 30));
+  c.iters = static_cast<std::int64_t>(integer("iters", 0, 1e15));
   c.lr_g = num("lr_g");
   c.lr_d = num("lr_d");
   c.beta1 = num("beta1");
   c.beta2 = num("beta2");
-  c.lr_step = static_cast<std::int64_t>(num("lr_step"));
+  c.lr_step = static_cast<std::int64_t>(integer("lr_step", 0, 1e15));
   c.lr_gamma = num("lr_gamma");
   c.clip = num("clip");
   c.lambda_l2 = num("lambda_l2");
@@ -55,8 +64,16 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
-  c.smoothing = static_cast<int>(num("smoothing"));
-  c.seed = static_cast<std::uint64_t>(num("seed"));
+  c.smoothing = static_cast<int>(integer("smoothing", 0, 1 << 30));
+  // The seed is read exactly: through a double, seeds above 2^53 would change.
+  try {
+    std::size_t used = 0;
+    const std::string& text = kv.at("seed");
+    c.seed = std::stoull(text, &used);
+    if (used != text.size() || text.find('-') != std::string::npos) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    throw std::invalid_argument("train config: 'seed' is missing or not an unsigned integer");
+  }
   c.validate();
   return c;
 }
@@ -267,7 +284,14 @@ void Trainer::restore(const nn::Checkpoint& c) {
   nn::Rng rng, data_rng;
   rng_from_text(rng, get("rng"));
   rng_from_text(data_rng, get("data_rng"));
-  std::int64_t iteration = std::stoll(get("iteration"));
+  std::int64_t iteration = -1;
+  try {
+    std::size_t used = 0;
+    iteration = std::stoll(get("iteration"), &used);
+    if (used != get("iteration").size()) iteration = -1;
+  } catch (const std::logic_error&) {
+  }
+  if (iteration < 0) throw nn::CheckpointError("checkpoint: corrupt iteration record '" + get("iteration") + "'");
   // restore_store checks names and shapes before it copies anything, but if the D store fails
   // after G was restored the trainer is half-restored: callers discard a trainer whose restore
   // threw (the CLI exits).

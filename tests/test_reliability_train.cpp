@@ -1,0 +1,166 @@
+// Fault tests of `suhmo train` (issue 7): SIGKILL at random moments, SIGINT/SIGTERM, resumed runs
+// that reproduce an uninterrupted one, and a full disk (simulated with a file-size limit).
+// Every run is a tiny model (--hidden 16 --batch 4 --pred-len 8) on 4 synthetic clips.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "nn/checkpoint.hpp"
+#include "test_reliability_util.hpp"
+
+using namespace suhmo;
+using namespace reliability;
+
+namespace {
+
+constexpr long long kIters = 24;
+
+/// Iteration stored in a run's checkpoint (the checkpoint must load).
+long long checkpoint_iteration(const fs::path& run) {
+  const nn::Checkpoint c = nn::load_checkpoint((run / "checkpoint.bin").string());
+  return std::stoll(c.extra.at("iteration"));
+}
+
+/// losses.csv of an uninterrupted run of kIters iterations (made once).
+const std::vector<std::string>& reference_rows() {
+  static const std::vector<std::string> rows = [] {
+    const fs::path run = temp_dir("reference") / "run";
+    const Result r = exec_ok(train_args(run, kIters, 5));
+    (void)r;
+    std::vector<std::string> v = loss_rows(run);
+    REQUIRE(v.size() == kIters + 1);
+    return v;
+  }();
+  return rows;
+}
+
+/// Waits until the run has written `rows` loss rows (so training, and the signal handlers, run).
+void wait_for_rows(Child& c, const fs::path& run, std::size_t rows) {
+  while (c.running() && csv_rows(run) < rows) {
+    REQUIRE(c.seconds() < 60);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("SIGKILL at random moments always leaves a loadable checkpoint, and --resume finishes the run "
+          "with the losses of an uninterrupted one", "[reliability]") {
+  const std::vector<std::string>& expected = reference_rows();
+  const fs::path run = temp_dir("sigkill") / "run";
+  std::random_device rd;
+  const unsigned seed = rd();
+  INFO("kill-time seed " << seed);
+  std::mt19937 rng(seed);
+
+  int kills = 0;
+  long long last = -1;
+  for (int attempt = 0; attempt < 12 && kills < 5; ++attempt) {
+    const bool resume = fs::exists(run / "checkpoint.bin");
+    Child c(resume ? resume_args(run, kIters) : train_args(run, kIters));
+    // Once a step has been logged, kill within the next ~3 steps: usually mid-step, often in the
+    // middle of writing checkpoint.bin.tmp (--checkpoint-every 1 saves after every step).
+    wait_for_rows(c, run, static_cast<std::size_t>(std::max<long long>(last, 0) + 1));
+    std::this_thread::sleep_for(std::chrono::microseconds(std::uniform_int_distribution<int>(0, 60000)(rng)));
+    if (!c.running()) break;  // finished before the kill
+    c.send(SIGKILL);
+    const Result r = c.wait();
+    REQUIRE(r.signal == SIGKILL);
+    ++kills;
+    REQUIRE(fs::exists(run / "checkpoint.bin"));
+    const long long it = checkpoint_iteration(run);  // throws (fails the test) if corrupt
+    CHECK(it >= last);
+    CHECK(it <= kIters);
+    last = it;
+  }
+  CHECK(kills >= 3);
+  const Result r = exec_suhmo(resume_args(run, kIters));
+  REQUIRE(r.code == 0);
+  CHECK(checkpoint_iteration(run) == kIters);
+  CHECK(loss_rows(run) == expected);
+}
+
+TEST_CASE("SIGINT and SIGTERM save a checkpoint and exit 128+signal; the run resumes to the same losses",
+          "[reliability]") {
+  const std::vector<std::string>& expected = reference_rows();
+  for (int sig : {SIGINT, SIGTERM}) {
+    DYNAMIC_SECTION("signal " << sig) {
+      const fs::path run = temp_dir("stop_" + std::to_string(sig)) / "run";
+      {
+        // Checkpoints every 7 iterations: the stop must save where it is, not at the last multiple.
+        Child c(train_args(run, kIters, 7));
+        wait_for_rows(c, run, 1);
+        c.send(sig);
+        const Result r = c.wait();
+        REQUIRE(r.code == 128 + sig);
+        CHECK(r.out.find("checkpoint saved") != std::string::npos);
+      }
+      const long long it = checkpoint_iteration(run);
+      CHECK(it >= 1);
+      CHECK(it < kIters);
+      CHECK(csv_rows(run) == static_cast<std::size_t>(it));  // the log matches the checkpoint
+      const Result r = exec_suhmo(resume_args(run, kIters, 7));
+      REQUIRE(r.code == 0);
+      CHECK(r.out.find("resuming") != std::string::npos);
+      CHECK(loss_rows(run) == expected);
+    }
+  }
+}
+
+TEST_CASE("a resumed run's log drops rows written after the checkpoint, even a half-written last line",
+          "[reliability]") {
+  const std::vector<std::string>& expected = reference_rows();
+  const fs::path run = temp_dir("partial_csv") / "run";
+  REQUIRE(exec_ok(train_args(run, 10, 5)).code == 0);
+  // Pretend a kill hit after iteration 10's checkpoint with rows 11, 12 and part of 13 flushed
+  // ("1" is what a partial "13,..." line can look like; it must not pass for iteration 1).
+  std::string csv = slurp(run / "losses.csv");
+  csv += expected[11] + ",0.1\n" + expected[12] + ",0.2\n1";
+  spit(run / "losses.csv", csv);
+  const Result r = exec_suhmo(resume_args(run, kIters, 5));
+  REQUIRE(r.code == 0);
+  CHECK(loss_rows(run) == expected);
+}
+
+TEST_CASE("a full disk (file-size limit) gives a clear error and keeps the last good checkpoint", "[reliability]") {
+  const fs::path run = temp_dir("full_disk") / "run";
+  REQUIRE(exec_ok(train_args(run, 3, 3)).code == 0);
+  const std::string good = slurp(run / "checkpoint.bin");
+  REQUIRE(good.size() > 4000);
+
+  SECTION("resume: the first save fails") {
+    Options o;
+    o.fsize_limit = static_cast<long long>(good.size() / 2);  // the CSV fits, a checkpoint does not
+    const Result r = exec_suhmo(resume_args(run, 8, 2), o);
+    CHECK(r.code == 1);
+    CHECK(r.err.find("checkpoint.bin") != std::string::npos);
+    CHECK(r.err.find("File too large") != std::string::npos);
+    CHECK(r.err.find("unchanged") != std::string::npos);
+    CHECK(slurp(run / "checkpoint.bin") == good);
+    CHECK(!fs::exists(run / "checkpoint.bin.tmp"));
+    CHECK(checkpoint_iteration(run) == 3);
+    // Space is back: the run continues from the kept checkpoint.
+    const Result again = exec_suhmo(resume_args(run, 8, 2));
+    REQUIRE(again.code == 0);
+    CHECK(checkpoint_iteration(run) == 8);
+    CHECK(csv_rows(run) == 8);
+  }
+  SECTION("a new run on a full disk leaves no partial checkpoint") {
+    const fs::path fresh = temp_dir("full_disk_new") / "run";
+    Options o;
+    o.fsize_limit = 1000;
+    const Result r = exec_suhmo(train_args(fresh, 4), o);
+    CHECK(r.code == 1);
+    CHECK(r.err.find("File too large") != std::string::npos);
+    CHECK(!fs::exists(fresh / "checkpoint.bin"));
+    CHECK(!fs::exists(fresh / "checkpoint.bin.tmp"));
+  }
+  SECTION("the loss log failing to grow is an error too, before the checkpoint moves past it") {
+    Options o;
+    o.fsize_limit = static_cast<long long>(slurp(run / "losses.csv").size() + 400);  // ~3 more rows
+    const Result r = exec_suhmo(resume_args(run, 20, 10), o);
+    CHECK(r.code == 1);
+    CHECK(r.err.find("losses.csv") != std::string::npos);
+    CHECK(checkpoint_iteration(run) == 3);
+  }
+}
