@@ -161,12 +161,22 @@ std::string slurp(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
+// Removes the test's folder when the test process ends.
+struct RemoveAtExit {
+  fs::path dir;
+  ~RemoveAtExit() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
 // A 3-iteration model on 4 synthetic clips, trained once per test process.
 const fs::path& tiny_model_dir() {
   static const fs::path dir = [] {
     const fs::path d = fs::temp_directory_path() / ("suhmo_test_animate_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
+    static const RemoveAtExit cleanup{d};
     const std::string data = (d / "data").string(), run = (d / "run").string();
     REQUIRE(run_suhmo("synth --out " + data + " --clips 4 --frames 120") == 0);
     REQUIRE(run_suhmo("train --data " + data + " --out " + run + " --iters 3 --hidden 16 --batch 4 --threads 1 --quiet",
