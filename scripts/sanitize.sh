@@ -18,7 +18,8 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSUHMO_SANITIZE=ON -DS
   > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
 # Only what the suite needs (examples and benchmarks are left out: they add build time, no tests).
 targets=(suhmo suhmo_tests)
-cmake --build "$build" --target help | grep -q "suhmo_tests_f32" && targets+=(suhmo_tests_f32)
+available=$(cmake --build "$build" --target help)
+[[ "$available" == *suhmo_tests_f32* ]] && targets+=(suhmo_tests_f32)
 cmake --build "$build" -j"${SANITIZE_JOBS:-2}" --target "${targets[@]}" > "$build/build.log" 2>&1 ||
   { grep -E "error|Error" "$build/build.log" | head -40; exit 1; }
 echo "sanitize: build ok ($build)"
