@@ -283,7 +283,7 @@ void bench_generation(Json& js, models::Variant variant, Index H, int faces, int
   std::unique_ptr<models::Generator> g = models::make_generator(mc, rng);
   data::SynthOptions so;
   so.clips = 2;
-  so.frames = 10;
+  so.frames = 60;
   so.test_clips = 1;
   std::vector<Track> tracks = data::synthesise(so);
   Eigen::RowVectorXd reference = tracks[0].frames.row(0);
