@@ -131,6 +131,7 @@ int run_train(int argc, char** argv) {
     ("clip", "global gradient-norm clip (0 = off)", cxxopts::value<double>())
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
+    ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
     ("pred-len", "generated frames per training sequence", cxxopts::value<int>())
     ("max-observed", "up to this many real frames before generating", cxxopts::value<int>())
     ("windows", "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)", cxxopts::value<std::string>())
@@ -212,6 +213,7 @@ int run_train(int argc, char** argv) {
     if (a.count("clip")) t.clip = a["clip"].as<double>();
     if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
     if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
+    if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
     t.same_track_pairs = a.count("same-track-pairs") > 0;
     t.augment = !a.count("no-augment");
     t.centre_frames = a.count("centre-frames") > 0;

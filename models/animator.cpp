@@ -32,11 +32,17 @@ void FaceAnimator::reset(const Eigen::RowVectorXd& reference, const Eigen::RowVe
     throw std::invalid_argument("the reference pose must be 68 finite (x, y) points");
   // The model works in the unit square of a window; a one-frame window maps the reference there.
   data::NormalisedWindow ref = data::normalise(TrackMatrix(reference));
+  const double k = options_.reference_scale;
+  if (!(k > 0 && k <= 1)) throw std::invalid_argument("reference_scale must be in (0, 1]");
+  ref.frames.array() = k * ref.frames.array() + 0.5 * (1 - k);  // scale about (0.5, 0.5)
   map_ = ref.maps[0];
+  map_.scale *= k;
+  map_.offset = k * map_.offset.array() + 0.5 * (1 - k);
   TrackMatrix partner_norm;
   if (partner != nullptr) {
     if (partner->size() != kFrameDim || !partner->allFinite()) throw std::invalid_argument("the partner pose must be 68 finite (x, y) points");
     partner_norm = data::normalise(TrackMatrix(*partner)).frames;
+    partner_norm.array() = k * partner_norm.array() + 0.5 * (1 - k);
   }
   const int S = options_.samples;
   x_.resize(2 * S, kFrameDim);

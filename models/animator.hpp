@@ -30,6 +30,11 @@ struct AnimatorOptions {
   std::uint64_t seed = 1;   ///< drives the partner transforms
   bool random_initial_velocity = false;  ///< the authors' random v0 ~ U(-0.01, 0.01)^2 (global drift)
   data::AugmentOptions partner;          ///< how the partner copy is transformed
+  /// The reference is normalised like a one-frame training window (its bounding square to the
+  /// unit square), then scaled by this about the centre: a still face fills the square more than
+  /// a moving one does in training windows (whose square also holds the motion) and augmentation
+  /// shrinks training faces further, so 1.0 would put the reference at the edge of what G saw.
+  double reference_scale = 0.7;
 };
 
 class FaceAnimator {

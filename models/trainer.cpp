@@ -18,7 +18,7 @@ std::string TrainConfig::to_text() const {
   o.precision(17);
   o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
     << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
-    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nsame_track_pairs=" << same_track_pairs
+    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nwarmup_iters=" << warmup_iters << "\nsame_track_pairs=" << same_track_pairs
     << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
     << "\n";
   return o.str();
@@ -61,6 +61,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.clip = num("clip");
   c.lambda_l2 = num("lambda_l2");
   c.lambda_rec = num("lambda_rec");
+  c.warmup_iters = static_cast<std::int64_t>(num("warmup_iters"));
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
@@ -89,6 +90,7 @@ void TrainConfig::validate() const {
   require(lr_step >= 0 && lr_gamma > 0 && lr_gamma <= 1, "--lr-step must be >= 0 and --lr-gamma in (0, 1]");
   require(clip >= 0, "--clip must be >= 0");
   require(lambda_l2 >= 0 && lambda_rec >= 0, "--lambda-l2 and --lambda-rec must be >= 0");
+  require(warmup_iters >= 0, "--warmup must be >= 0");
   require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
 }
 
@@ -225,7 +227,7 @@ void Trainer::generator_step(StepStats& stats) {
   Var l2 = losses::feature_l2(fake_generated, real_generated);
   Var loss = ad::scale(l2, static_cast<Real>(train_.lambda_l2));
   stats.g_l2 = l2.val()(0, 0);
-  if (model_.adversarial) {
+  if (model_.adversarial && iteration_ >= train_.warmup_iters) {
     discriminators_->params().set_requires_grad(false);  // D is frozen: no weight-gradient work
     std::vector<Window> windows = draw_windows(model_, static_cast<int>(fake_features.size()), rng_);
     Var adv = losses::generator_adversarial(discriminators_->score(fake_features, k, windows));

@@ -28,6 +28,10 @@ struct TrainConfig {
   double clip = 1.0;         ///< global gradient-norm clip for G and D (code: 1.0; 0 = off)
   double lambda_l2 = 1e-2;   ///< paper lambda
   double lambda_rec = 0;     ///< reconstruction L2 on teacher-forced observed frames (code: 1e-3)
+  /// The first warmup_iters G steps use the L2 term alone (D trains meanwhile): the generator
+  /// first learns plausible average dynamics by regression, then the adversarial loss adds the
+  /// motion. A pretraining schedule; 0 = the paper (adversarial from the start).
+  std::int64_t warmup_iters = 0;
   bool same_track_pairs = false;
   bool augment = true;
   bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation
