@@ -40,6 +40,11 @@ target_include_directories(suhmo_common PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/suhmo>)
 target_include_directories(suhmo_common SYSTEM PRIVATE /usr/include/stb)
 target_link_libraries(suhmo_common PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE $<BUILD_INTERFACE:suhmo_build_flags>)
+if(SUHMO_NATIVE)
+  # Public: Eigen's vectorised types change layout with the instruction set, so code that uses
+  # suhmo's headers must be compiled for the same CPU as the library (or crash on a mismatch).
+  target_compile_options(suhmo_common PUBLIC -march=native)
+endif()
 
 # ---------------------------------------------------------------------------------------------
 # The numeric library, built twice from the same sources: float32 (training, benchmarks) and

@@ -41,13 +41,16 @@ void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
     t.lr_gamma = 0.1;
     t.iters = 90000;
   } else if (preset == "cpu") {
-    m.hidden = 128;
-    m.embed = 128;
-    m.embed_d = 64;
-    t.batch = 32;
-    t.lr_g = 2e-4;
-    t.lr_d = 1e-4;
-    t.iters = 3000;
+    // Measured (docs/training.md): at hidden 128 / batch 32, 400 iterations left faces that
+    // grow 30x over 400 frames; hidden 64 / batch 16 at 2.5x the learning rates reached a face
+    // that keeps its size (0.4-1.6x) and moves at the data's speed by 3000 iterations.
+    m.hidden = 64;
+    m.embed = 64;
+    m.embed_d = 32;
+    t.batch = 16;
+    t.lr_g = 5e-4;
+    t.lr_d = 2e-4;
+    t.iters = 6000;
   } else {
     throw UsageError("--preset must be 'cpu' or 'paper', got '" + preset + "'");
   }
