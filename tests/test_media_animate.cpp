@@ -128,6 +128,7 @@ TEST_CASE("PhotoAnimation: panels side by side, downscaled photos, fold count", 
     CHECK(anim.panel_height() == 50);
     CHECK(anim.frame(4).width() == 120);
   }
+#ifdef SUHMO_HAVE_GIFLIB  // GIF output needs giflib (SUHMO_WITH_MEDIA)
   SECTION("a GIF of it") {
     const fs::path gif = fs::temp_directory_path() / ("suhmo_test_photo_anim_" + std::to_string(::getpid()) + ".gif");
     const media::PhotoAnimation anim(photo, ref, tracks);
@@ -141,6 +142,8 @@ TEST_CASE("PhotoAnimation: panels side by side, downscaled photos, fold count", 
     CHECK(head == "GIF89a");
     fs::remove(gif);
   }
+#endif
+
   SECTION("tracks of different lengths are refused") {
     tracks[1] = TrackMatrix(tracks[1].topRows(3));
     CHECK_THROWS(media::PhotoAnimation(photo, ref, tracks));
