@@ -1,6 +1,8 @@
 // Adam, StepLR and gradient clipping over a ParamStore's flat arrays (see optim.hpp).
 #include "nn/optim.hpp"
 
+#include "autograd/parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -67,13 +69,12 @@ void Adam::step() {
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(size_);
   // Element-wise, so any schedule is deterministic. The expression order mirrors ATen's kernels
   // (mul_+add_, addcmul_, sqrt/div/add_, addcdiv_) so float64 results agree to the last bits.
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < n; ++i) {
+  ad::parallel_for(n, n >= ad::kParallelElements, [&](Index i) {
     m[i] = m[i] * b1 + g[i] * one_minus_b1;
     v[i] = v[i] * b2 + one_minus_b2 * g[i] * g[i];
     const Real denom = std::sqrt(v[i]) / bc2_sqrt + eps;
     p[i] = p[i] + (-step_size) * m[i] / denom;
-  }
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -98,14 +99,15 @@ double global_grad_norm(const ad::ParamStore& store) {
   const Real* g = store.grads();
   const std::size_t n = store.size();
   const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>(chunk_count(n));
-  std::vector<double> partial(static_cast<std::size_t>(chunks), 0.0);
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+  // Kept between calls so a training step allocates nothing (it only grows with the store).
+  thread_local std::vector<double> partial;
+  partial.assign(static_cast<std::size_t>(chunks), 0.0);
+  ad::parallel_for(chunks, chunks > 1, [&](Index c) {
     const std::size_t lo = static_cast<std::size_t>(c) * kChunk, hi = std::min(n, lo + kChunk);
     double s = 0;
     for (std::size_t i = lo; i < hi; ++i) s += static_cast<double>(g[i]) * static_cast<double>(g[i]);
     partial[static_cast<std::size_t>(c)] = s;
-  }
+  });
   double total = 0;
   for (double s : partial) total += s;
   return std::sqrt(total);
@@ -120,8 +122,7 @@ double clip_grad_norm(ad::ParamStore& store, double max_norm) {
     const Real c = static_cast<Real>(coef);
     Real* g = store.grads();
     const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(store.size());
-#pragma omp parallel for schedule(static)
-    for (std::ptrdiff_t i = 0; i < n; ++i) g[i] *= c;
+    ad::parallel_for(n, n >= ad::kParallelElements, [&](Index i) { g[i] *= c; });
   }
   return norm;
 }

@@ -125,10 +125,12 @@ StepCounts measure(Step&& step, int warmup, int measured) {
 
 // Measured per warm step (float32, g++ 12, Eigen 3.4, -march=native; the maximum over OMP_NUM_THREADS
 // 1 and 2) with the engine and models as of this test's commit. The bounds keep regressions out;
-// the [!mayfail] cases below state the goal (zero), which needs the engine fixes listed there.
+// The plain LSTM step allocates nothing (the goal of issue 2, asserted below); the SUHMo trainer
+// still allocates (per-step std::vector<Var> lists in models/ and the data pipeline), so its
+// [!mayfail] case states the goal and this bound keeps it from growing.
 // To see where the blocks come from: suhmo_tests_f32 "[alloc-trace]" -s
-constexpr std::uint64_t kLstmBlocksPerStep = 111;      // 1 thread 111, 2 threads 108
-constexpr std::uint64_t kTrainerBlocksPerStep = 3416;  // RNN variant; 1 thread 2820..3392, 2 threads 2844..3416
+constexpr std::uint64_t kLstmBlocksPerStep = 0;       // 1 and 2 threads
+constexpr std::uint64_t kTrainerBlocksPerStep = 600;  // RNN variant; measured 305..334 (1 thread)
 
 }  // namespace
 
@@ -195,11 +197,10 @@ TEST_CASE("a training step of a small LSTM model allocates no more heap blocks t
   CHECK(c.max_blocks <= kLstmBlocksPerStep);
 }
 
-// The goal of issue 2. Fails while ops build their shape-error messages eagerly (a std::string per
-// check_shape call, even when the check passes), LSTM::zero_state builds an Eigen temporary,
-// global_grad_norm allocates its partial sums, and OpenMP regions run with one thread (libgomp
-// allocates a team for every such region).
-TEST_CASE("a training step of a small LSTM model allocates no heap memory after warm-up", "[alloc][!mayfail]") {
+// The goal of issue 2: shape-error messages are built only on failure, the zero state and every
+// buffer live in the arena, and small loops never open an OpenMP region (libgomp allocates a team
+// for each, even with one thread).
+TEST_CASE("a training step of a small LSTM model allocates no heap memory after warm-up", "[alloc]") {
   if (!test::alloc_counting_available()) return;
   StepCounts c = lstm_step_counts();
   SUHMO_REPORT_COUNTS("LSTM model", c);
