@@ -102,11 +102,12 @@ double global_grad_norm(const ad::ParamStore& store) {
   // Kept between calls so a training step allocates nothing (it only grows with the store).
   thread_local std::vector<double> partial;
   partial.assign(static_cast<std::size_t>(chunks), 0.0);
+  double* parts = partial.data();  // the calling thread's buffer (worker threads have their own thread_locals)
   ad::parallel_for(chunks, chunks > 1, [&](Index c) {
     const std::size_t lo = static_cast<std::size_t>(c) * kChunk, hi = std::min(n, lo + kChunk);
     double s = 0;
     for (std::size_t i = lo; i < hi; ++i) s += static_cast<double>(g[i]) * static_cast<double>(g[i]);
-    partial[static_cast<std::size_t>(c)] = s;
+    parts[c] = s;
   });
   double total = 0;
   for (double s : partial) total += s;
