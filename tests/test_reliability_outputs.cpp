@@ -106,7 +106,12 @@ TEST_CASE("render: a full disk leaves no partial PNG or GIF under the final name
   const std::string input = (dir / "motion.npy").string();
   exec_ok({"generate", "--model", tiny_model().string(), "--reference", pose_npy(dir), "--out", input, "--frames", "30",
            "--samples", "2", "--threads", "1"});
-  for (const char* name : {"sheet.png", "anim.gif"}) {
+#ifdef SUHMO_HAVE_GIFLIB
+  const std::vector<const char*> outputs = {"sheet.png", "anim.gif"};
+#else
+  const std::vector<const char*> outputs = {"sheet.png"};  // GIF output needs giflib (SUHMO_WITH_MEDIA)
+#endif
+  for (const char* name : outputs) {
     DYNAMIC_SECTION(name) {
       const std::string out = (dir / name).string();
       const std::vector<std::string> args{"render", "--input", input, "--out", out, "--size", "128"};
