@@ -28,7 +28,8 @@ Parameter ParamStore::add(const std::string& name, Index rows, Index cols) {
   if (rows <= 0 || cols <= 0) throw std::invalid_argument("parameter " + name + ": empty shape " + shape_str(rows, cols));
   for (const ParamInfo& p : params_)
     if (p.name == name) throw std::invalid_argument("parameter " + name + " is defined twice");
-  std::size_t offset = value_.size();
+  constexpr std::size_t kAlign = 64 / sizeof(Real);  // elements per 64 bytes
+  std::size_t offset = (value_.size() + kAlign - 1) / kAlign * kAlign;
   std::size_t n = static_cast<std::size_t>(rows * cols);
   value_.resize(offset + n, Real(0));
   grad_.resize(offset + n, Real(0));

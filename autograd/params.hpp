@@ -70,7 +70,14 @@ class ParamStore {
   bool requires_grad() const { return requires_grad_; }
 
  private:
-  std::vector<Real> value_, grad_, m_, v_;
+  // 64-byte aligned, and every parameter starts on a 64-byte boundary (padding between them is
+  // zero and stays zero: its gradient is 0, so Adam leaves it). Eigen's vectorised reductions
+  // peel a different number of leading scalars depending on an address's alignment, so without
+  // this the last bits of a sum could differ between two processes, and a resumed run would not
+  // reproduce an uninterrupted one exactly.
+  template <class T>
+  using AlignedVector = std::vector<T, Eigen::aligned_allocator<T>>;
+  AlignedVector<Real> value_, grad_, m_, v_;
   std::vector<ParamInfo> params_;
   bool requires_grad_ = true;
 };

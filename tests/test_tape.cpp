@@ -51,8 +51,11 @@ TEST_CASE("parameters are contiguous and their leaves alias the store", "[params
   ParamStore store;
   Parameter a = store.add("a", 2, 3);
   Parameter b = store.add("b", 1, 4);
-  REQUIRE(store.size() == 10);
-  REQUIRE(b.info().offset == 6);
+  // Each parameter starts on a 64-byte boundary (see ParamStore), right after the previous one.
+  const std::size_t align = 64 / sizeof(Real);
+  REQUIRE(b.info().offset == (6 + align - 1) / align * align);
+  REQUIRE(store.size() == b.info().offset + 4);
+  REQUIRE(reinterpret_cast<std::uintptr_t>(b.value().data()) % 64 == 0);
   REQUIRE_THROWS_WITH(store.add("a", 1, 1), Catch::Contains("defined twice"));
   REQUIRE_THROWS_WITH(store.find("c"), Catch::Contains("'c'"));
   tape().clear();
