@@ -61,7 +61,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.clip = num("clip");
   c.lambda_l2 = num("lambda_l2");
   c.lambda_rec = num("lambda_rec");
-  c.warmup_iters = static_cast<std::int64_t>(num("warmup_iters"));
+  c.warmup_iters = static_cast<std::int64_t>(integer("warmup_iters", 0, 1e15));
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
