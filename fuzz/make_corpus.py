@@ -41,19 +41,19 @@ def floats(fmt, values):
 
 
 pose = [float(100 + (i * 37) % 50) for i in range(136)]
-out("npy", "pose_f4.npy", npy("<f4", (68, 2), floats("f", pose)))
-out("npy", "track_f8.npy", npy("<f8", (2, 136), floats("d", pose * 2)))
-out("npy", "track3_f4.npy", npy("<f4", (1, 68, 2), floats("f", pose)))
-out("npy", "scalar_f8.npy", npy("<f8", (), floats("d", [1.5])))
-out("npy", "empty_f4.npy", npy("<f4", (0,), b""))
-out("npy", "v2_f4.npy", npy("<f4", (3,), floats("f", [1, 2, 3]), major=2))
-out("npy", "v3_f8.npy", npy("<f8", (2,), floats("d", [1, 2]), major=3, pad=False))
-out("npy", "bigendian.npy", npy(">f4", (2,), b"\0" * 8))
-out("npy", "fortran.npy", npy("<f4", (2, 2), b"\0" * 16, fortran=True))
-out("npy", "int.npy", npy("<i4", (2,), b"\0" * 8))
-out("npy", "truncated.npy", npy("<f4", (4,), b"\0" * 9))
-out("npy", "nan.npy", npy("<f4", (2,), floats("f", [float("nan"), float("inf")])))
-out("npy", "huge.npy", npy("<f8", (4294967296, 4294967296), b""))
+out("npy", "pose_f4.seed", npy("<f4", (68, 2), floats("f", pose)))
+out("npy", "track_f8.seed", npy("<f8", (2, 136), floats("d", pose * 2)))
+out("npy", "track3_f4.seed", npy("<f4", (1, 68, 2), floats("f", pose)))
+out("npy", "scalar_f8.seed", npy("<f8", (), floats("d", [1.5])))
+out("npy", "empty_f4.seed", npy("<f4", (0,), b""))
+out("npy", "v2_f4.seed", npy("<f4", (3,), floats("f", [1, 2, 3]), major=2))
+out("npy", "v3_f8.seed", npy("<f8", (2,), floats("d", [1, 2]), major=3, pad=False))
+out("npy", "bigendian.seed", npy(">f4", (2,), b"\0" * 8))
+out("npy", "fortran.seed", npy("<f4", (2, 2), b"\0" * 16, fortran=True))
+out("npy", "int.seed", npy("<i4", (2,), b"\0" * 8))
+out("npy", "truncated.seed", npy("<f4", (4,), b"\0" * 9))
+out("npy", "nan.seed", npy("<f4", (2,), floats("f", [float("nan"), float("inf")])))
+out("npy", "huge.seed", npy("<f8", (4294967296, 4294967296), b""))
 
 # ---------------------------------------------------------------------------------------------
 # manifest.csv
