@@ -67,12 +67,12 @@ std::string format_duration(double seconds) {
 }
 
 const char* kCsvHeader =
-    "iteration,observed,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_grad_norm,d_grad_norm,seconds\n";
+    "iteration,observed,burn_in,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_grad_norm,d_grad_norm,seconds\n";
 
 std::string csv_row(const models::StepStats& s, double seconds) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%lld,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
-                static_cast<long long>(s.iteration), s.observed, s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss,
+  std::snprintf(buf, sizeof buf, "%lld,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
+                static_cast<long long>(s.iteration), s.observed, s.burn_in, s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss,
                 s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_grad_norm, s.d_grad_norm, seconds);
   return buf;
 }
@@ -135,6 +135,8 @@ int run_train(int argc, char** argv) {
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
     ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
+    ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper)", cxxopts::value<int>())
+    ("burn-in-share", "share of the steps with a burn-in (default 0.5)", cxxopts::value<double>())
     ("pred-len", "generated frames per training sequence", cxxopts::value<int>())
     ("max-observed", "up to this many real frames before generating", cxxopts::value<int>())
     ("windows", "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)", cxxopts::value<std::string>())
@@ -217,6 +219,8 @@ int run_train(int argc, char** argv) {
     if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
     if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
     if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
+    if (a.count("burn-in")) t.burn_in = a["burn-in"].as<int>();
+    if (a.count("burn-in-share")) t.burn_in_share = a["burn-in-share"].as<double>();
     t.same_track_pairs = a.count("same-track-pairs") > 0;
     t.augment = !a.count("no-augment");
     t.centre_frames = a.count("centre-frames") > 0;

@@ -1,5 +1,7 @@
 #include "models/generator.hpp"
 
+#include <optional>
+
 #include "autograd/ops.hpp"
 
 SUHMO_BEGIN
@@ -68,6 +70,7 @@ void RnnGenerator::keep_state_off_tape() {
 // ---------------------------------------------------------------------------------------------
 TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
+      velocity_input_scale_(static_cast<Real>(c.velocity_scale > 0 ? c.velocity_scale : 1.0)),
       embed_(store_, "embed", 2 * kFrameDim, c.embed, rng),
       self_att_(store_, "self_attention", c.embed, rng),
       cross_att_(store_, "cross_attention", c.embed, rng),
@@ -103,8 +106,27 @@ Var TransformerGenerator::attend(nn::Attention& att, Var query_from, Var keys_fr
   return att.attend_projected(att.query(query_from), k, v, B, /*causal=*/false);
 }
 
+void TransformerGenerator::detach_history() {
+  if (!ad::tape().grad_enabled()) return;  // still generating: the caches go on serving decode()
+  for (Memory* m : {&self_memory_, &cross_memory_}) {
+    const Index B = m->cache.batch(), T = m->cache.length(), d = config_.embed;
+    for (Index s = 0; s < T; ++s) {
+      MatMap k = ad::tape().new_value(B, d), v = ad::tape().new_value(B, d);
+      for (Index b = 0; b < B; ++b) {
+        k.row(b) = m->cache.keys(b).row(s);
+        v.row(b) = m->cache.values(b).row(s);
+      }
+      m->keys.push_back(ad::tape().constant(k));
+      m->values.push_back(ad::tape().constant(v));
+    }
+    m->cache.reset(B, d);
+  }
+}
+
 Var TransformerGenerator::step(Var x, Var v) {
-  Var z = embed_(ad::concat_cols({x, v}));
+  // Velocities are scaled up to the positions' range before the embedding (the discriminators'
+  // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
+  Var z = embed_(ad::concat_cols({x, ad::scale(v, velocity_input_scale_)}));
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
@@ -116,14 +138,21 @@ std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rn
   return std::make_unique<TransformerGenerator>(config, rng);
 }
 
-Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon) {
+Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon, int burn_in) {
   ad::check_shape(!observed.empty(), "rollout", "needs at least one observed frame");
+  ad::check_shape(horizon >= 0 && burn_in >= 0, "rollout", "needs horizon >= 0 and burn_in >= 0");
   Rollout r;
   r.positions = observed;
   g.begin(observed[0], v0);
   Var x = observed[0], v = v0;
-  const std::size_t total = observed.size() + static_cast<std::size_t>(horizon);
+  const std::size_t burn_end = observed.size() + static_cast<std::size_t>(burn_in);  // first frame with gradients
+  const std::size_t total = burn_end + static_cast<std::size_t>(horizon);
   for (std::size_t t = 0; t + 1 < total; ++t) {
+    if (burn_in > 0 && t + 1 == burn_end) g.detach_history();
+    // With a burn-in the observed frames run under NoGrad too, so that the whole past is in one
+    // form (the Transformer's KV caches) when detach_history() hands it to the tape.
+    std::optional<ad::NoGrad> burning;
+    if (burn_in > 0 && t + 1 < burn_end) burning.emplace();
     Var next = g.step(x, v);
     if (t + 1 < observed.size()) {
       r.reconstruction.push_back(next);

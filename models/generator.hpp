@@ -33,6 +33,9 @@ class Generator {
   /// Copies the recurrent state out of the tape, so that the caller may rewind the tape before
   /// the next step (generation of long sequences in constant memory). NoGrad only.
   virtual void keep_state_off_tape() = 0;
+  /// Makes the frames generated so far (under NoGrad) the constant past of the frames that
+  /// follow with gradients enabled: the burn-in of rollout(). Gradients stop at the boundary.
+  virtual void detach_history() = 0;
   virtual ad::ParamStore& params() = 0;
 };
 
@@ -44,6 +47,7 @@ class RnnGenerator final : public Generator {
   void begin(Var x0, Var v0) override;
   Var step(Var x, Var v) override;
   void keep_state_off_tape() override;
+  void detach_history() override {}  // NoGrad nodes on the tape are already constants
   ad::ParamStore& params() override { return store_; }
 
  private:
@@ -67,6 +71,7 @@ class TransformerGenerator final : public Generator {
   void begin(Var x0, Var v0) override;
   Var step(Var x, Var v) override;
   void keep_state_off_tape() override {}  // caches already live off the tape
+  void detach_history() override;        // moves the KV caches into the tape memories
   ad::ParamStore& params() override { return store_; }
 
  private:
@@ -77,6 +82,7 @@ class TransformerGenerator final : public Generator {
   Var attend(nn::Attention& att, Var query_from, Var keys_from, Memory& memory);
 
   ModelConfig config_;
+  Real velocity_input_scale_;  // ModelConfig::velocity_scale: velocities are ~30x smaller than positions
   ad::ParamStore store_;
   nn::Linear embed_;
   nn::Attention self_att_, cross_att_;
@@ -89,14 +95,19 @@ class TransformerGenerator final : public Generator {
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng);
 
 /// Runs G over `observed` real frames (positions, (B,136) each; velocity of frame 0 is `v0`),
-/// teacher-forced, then `horizon` generated frames. Returns every position from frame 0 on:
-/// observed.size() + horizon entries, the first observed.size() being the real frames and the
-/// predictions of observed frames 1.. (the reconstruction) returned separately.
+/// teacher-forced, then `burn_in` frames generated under NoGrad, then `horizon` generated frames
+/// (with gradients when the tape records them). Returns every position from frame 0 on:
+/// observed.size() + burn_in + horizon entries, the first observed.size() being the real frames;
+/// the predictions of observed frames 1.. (the reconstruction) are returned separately.
+///
+/// The burn-in (a training option, not in the paper) lets the discriminators judge frames far
+/// from the reference, which is where an autoregressive G drifts at generation time, at the cost
+/// of a forward pass only: back-propagation is truncated at the burn-in's end.
 struct Rollout {
   std::vector<Var> positions;       // frames 0 .. obs+horizon-1 (observed frames are the real ones)
   std::vector<Var> reconstruction;  // G's predictions of observed frames 1 .. obs-1
 };
-Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon);
+Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon, int burn_in = 0);
 
 }  // namespace models
 SUHMO_END

@@ -18,7 +18,8 @@ std::string TrainConfig::to_text() const {
   o.precision(17);
   o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
     << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
-    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nwarmup_iters=" << warmup_iters << "\nsame_track_pairs=" << same_track_pairs
+    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nwarmup_iters=" << warmup_iters
+    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nsame_track_pairs=" << same_track_pairs
     << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
     << "\n";
   return o.str();
@@ -62,6 +63,8 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.lambda_l2 = num("lambda_l2");
   c.lambda_rec = num("lambda_rec");
   c.warmup_iters = static_cast<std::int64_t>(integer("warmup_iters", 0, 1e15));
+  c.burn_in = static_cast<int>(integer("burn_in", 0, 100000));
+  c.burn_in_share = num("burn_in_share");
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
@@ -91,6 +94,8 @@ void TrainConfig::validate() const {
   require(clip >= 0, "--clip must be >= 0");
   require(lambda_l2 >= 0 && lambda_rec >= 0, "--lambda-l2 and --lambda-rec must be >= 0");
   require(warmup_iters >= 0, "--warmup must be >= 0");
+  require(burn_in == 0 || (burn_in >= 2 && burn_in <= 100000), "--burn-in must be 0 (off) or in [2, 100000] frames, got " + std::to_string(burn_in));
+  require(burn_in_share >= 0 && burn_in_share <= 1, "--burn-in-share must be in [0, 1]");
   require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
 }
 
@@ -178,16 +183,35 @@ Trainer::RealBatch Trainer::draw_batch() {
   return batch;
 }
 
+int Trainer::draw_burn_in() {
+  if (train_.burn_in == 0 || !data::bernoulli(data_rng_, train_.burn_in_share)) return 0;
+  return 2 + static_cast<int>(data::uniform_index(data_rng_, static_cast<std::uint64_t>(train_.burn_in - 1)));
+}
+
+std::vector<Var> Trainer::fake_sequence(const RealBatch& real, const Rollout& r, int burn_in) const {
+  // Aligned frame for frame with the real window: 2 history + k context + pred_len frames. The
+  // history and context are the real frames, or after a burn-in the generated frames before the
+  // graded ones (burn_in >= 2, so there are enough of them).
+  if (burn_in == 0) {
+    std::vector<Var> fake(real.positions.begin(), real.positions.begin() + 2);
+    fake.insert(fake.end(), r.positions.begin(), r.positions.end());
+    return fake;
+  }
+  const std::size_t length = real.positions.size();
+  return std::vector<Var>(r.positions.end() - static_cast<std::ptrdiff_t>(length), r.positions.end());
+}
+
 double Trainer::discriminator_step(StepStats& stats) {
   ad::tape().clear();
   RealBatch real = draw_batch();
   const int k = real.observed;
+  const int burn_in = draw_burn_in();
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
-  std::vector<Var> fake_positions(real.positions.begin(), real.positions.begin() + 2);
+  std::vector<Var> fake_positions;
   {
     ad::NoGrad no_grad;  // the D step does not differentiate through G
-    Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len);
-    fake_positions.insert(fake_positions.end(), r.positions.begin(), r.positions.end());
+    Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
+    fake_positions = fake_sequence(real, r, burn_in);
   }
   std::vector<Var> real_features = sequence_features(real.positions);
   std::vector<Var> fake_features = sequence_features(fake_positions);
@@ -214,20 +238,27 @@ void Trainer::generator_step(StepStats& stats) {
   RealBatch real = draw_batch();
   const int k = real.observed;
   stats.observed = k;
+  // No burn-in while G learns by regression alone: the L2 term needs the real continuation.
+  const bool adversarial = model_.adversarial && iteration_ >= train_.warmup_iters;
+  const int burn_in = adversarial ? draw_burn_in() : 0;
+  stats.burn_in = burn_in;
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
   generator_->params().zero_grad();
-  Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len);
-  std::vector<Var> fake_positions(real.positions.begin(), real.positions.begin() + 2);
-  fake_positions.insert(fake_positions.end(), r.positions.begin(), r.positions.end());
-  std::vector<Var> fake_features = sequence_features(fake_positions);
-  std::vector<Var> real_features = sequence_features(real.positions);
+  Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
+  std::vector<Var> fake_features = sequence_features(fake_sequence(real, r, burn_in));
 
-  std::vector<Var> fake_generated(fake_features.begin() + k, fake_features.end());
-  std::vector<Var> real_generated(real_features.begin() + k, real_features.end());
-  Var l2 = losses::feature_l2(fake_generated, real_generated);
-  Var loss = ad::scale(l2, static_cast<Real>(train_.lambda_l2));
-  stats.g_l2 = l2.val()(0, 0);
-  if (model_.adversarial && iteration_ >= train_.warmup_iters) {
+  MatMap zero = ad::tape().new_value(1, 1);
+  zero.setZero();
+  Var loss = ad::tape().constant(zero);
+  if (burn_in == 0) {
+    std::vector<Var> real_features = sequence_features(real.positions);
+    std::vector<Var> fake_generated(fake_features.begin() + k, fake_features.end());
+    std::vector<Var> real_generated(real_features.begin() + k, real_features.end());
+    Var l2 = losses::feature_l2(fake_generated, real_generated);
+    loss = ad::scale(l2, static_cast<Real>(train_.lambda_l2));
+    stats.g_l2 = l2.val()(0, 0);
+  }
+  if (adversarial) {
     discriminators_->params().set_requires_grad(false);  // D is frozen: no weight-gradient work
     std::vector<Window> windows = draw_windows(model_, static_cast<int>(fake_features.size()), rng_);
     Var adv = losses::generator_adversarial(discriminators_->score(fake_features, k, windows));

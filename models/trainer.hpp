@@ -32,6 +32,13 @@ struct TrainConfig {
   /// first learns plausible average dynamics by regression, then the adversarial loss adds the
   /// motion. A pretraining schedule; 0 = the paper (adversarial from the start).
   std::int64_t warmup_iters = 0;
+  /// Burn-in (not in the paper; 0 = off): in a share of the steps, G first free-runs
+  /// 2..burn_in frames under NoGrad, and the discriminators judge the pred_len frames that
+  /// follow, so G is trained on the far-from-reference states it drifts into when it generates
+  /// hundreds of frames (training windows hold only ~45). Such steps have no L2 term: no real
+  /// continuation exists that far out.
+  int burn_in = 0;
+  double burn_in_share = 0.5;
   bool same_track_pairs = false;
   bool augment = true;
   bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation
@@ -46,6 +53,7 @@ struct TrainConfig {
 struct StepStats {
   std::int64_t iteration = 0;
   int observed = 0;
+  int burn_in = 0;  ///< frames G free-ran before its graded frames in the G step
   double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
   double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0;
   double g_grad_norm = 0, d_grad_norm = 0;
@@ -73,6 +81,8 @@ class Trainer {
     int observed;
   };
   RealBatch draw_batch();
+  int draw_burn_in();
+  std::vector<Var> fake_sequence(const RealBatch& real, const Rollout& r, int burn_in) const;
   double discriminator_step(StepStats& stats);
   void generator_step(StepStats& stats);
 

@@ -112,6 +112,46 @@ TEST_CASE("window draws stay inside the sequence and weigh to one", "[models]") 
   REQUIRE(models::draw_windows(grid, 40, rng).size() == 18 + 7 + 3 + 1);  // tau 5, 10, 20, 40 at stride tau/2
 }
 
+TEST_CASE("a burn-in rollout continues the plain rollout and truncates the gradient", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    nn::Rng rng(21);
+    auto g = models::make_generator(c, rng);
+    std::mt19937_64 data_rng(22);
+    std::vector<Mat> in = frames(2, 4, data_rng);
+    const int burn_in = 5, horizon = 3;
+    std::vector<Mat> plain;
+    {
+      NoGrad ng;
+      models::Rollout r = models::rollout(*g, {tape().constant(in[0]), tape().constant(in[1])},
+                                          tape().constant(in[1] - in[0]), burn_in + horizon);
+      for (const Var& p : r.positions) plain.push_back(p.val());
+    }
+    tape().clear();
+    g->params().zero_grad();
+    Var x0 = tape().variable(in[0]), x1 = tape().variable(in[1]);
+    models::Rollout r = models::rollout(*g, {x0, x1}, sub(x1, x0), horizon, burn_in);
+    REQUIRE(r.positions.size() == plain.size());
+    double worst = 0;
+    for (std::size_t t = 0; t < plain.size(); ++t)
+      worst = std::max(worst, (r.positions[t].val() - plain[t]).cwiseAbs().maxCoeff());
+    INFO(models::to_string(variant) << ": max |burn-in rollout - plain rollout| " << worst);
+    CHECK(worst < 1e-12);
+    std::vector<Var> graded(r.positions.end() - horizon, r.positions.end());
+    REQUIRE_FALSE(r.positions[r.positions.size() - horizon - 1].requires_grad());  // the last burn-in frame
+    REQUIRE(graded.back().requires_grad());
+    tape().backward(sum_all(mul(concat_rows(graded), concat_rows(graded))));
+    // Back-propagation stops at the burn-in: nothing reaches the observed frames, but G's
+    // parameters get a gradient from the graded frames.
+    CHECK(x0.grad().cwiseAbs().maxCoeff() == 0.0);
+    CHECK(x1.grad().cwiseAbs().maxCoeff() == 0.0);
+    const double norm = nn::global_grad_norm(g->params());
+    CHECK(std::isfinite(norm));
+    CHECK(norm > 0);
+    tape().clear();
+  }
+}
+
 TEST_CASE("the pair wiring: the partner changes the output unless G is one-sample", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     for (bool pair_g : {true, false}) {
@@ -213,22 +253,53 @@ TEST_CASE("a tiny end-to-end run trains with finite losses and generates the rig
 TEST_CASE("a resumed run gives the same losses as an uninterrupted one", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
   c.spectral_norm_d = true;  // its u vectors are state that must survive the checkpoint
-  std::vector<double> straight, resumed;
-  {
-    models::Trainer t(c, tiny_training(), tiny_tracks());
-    for (int i = 0; i < 6; ++i) straight.push_back(t.step().g_loss);
-  }
-  std::string bytes;
-  {
-    models::Trainer t(c, tiny_training(), tiny_tracks());
+  for (int burn_in : {0, 6}) {
+    models::TrainConfig training = tiny_training();
+    training.burn_in = burn_in;
+    std::vector<double> straight, resumed;
+    {
+      models::Trainer t(c, training, tiny_tracks());
+      for (int i = 0; i < 6; ++i) straight.push_back(t.step().g_loss);
+    }
+    std::string bytes;
+    {
+      models::Trainer t(c, training, tiny_tracks());
+      for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
+      bytes = nn::serialize_checkpoint(t.checkpoint());
+    }
+    models::Trainer t(c, training, tiny_tracks());
+    t.restore(nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "memory"));
+    REQUIRE(t.iteration() == 3);
     for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
-    bytes = nn::serialize_checkpoint(t.checkpoint());
+    INFO("burn_in " << burn_in);
+    for (std::size_t i = 0; i < straight.size(); ++i) CHECK(resumed[i] == straight[i]);
   }
-  models::Trainer t(c, tiny_training(), tiny_tracks());
-  t.restore(nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "memory"));
-  REQUIRE(t.iteration() == 3);
-  for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
-  for (std::size_t i = 0; i < straight.size(); ++i) CHECK(resumed[i] == straight[i]);
+}
+
+TEST_CASE("training with a burn-in stays finite and uses it in about its share of steps", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    c.spectral_norm_d = true;
+    models::TrainConfig training = tiny_training();
+    training.burn_in = 12;
+    training.burn_in_share = 0.5;
+    models::Trainer trainer(c, training, tiny_tracks());
+    int with_burn_in = 0;
+    for (int i = 0; i < 40; ++i) {
+      models::StepStats s = trainer.step();
+      REQUIRE(s.finite());
+      REQUIRE(s.burn_in >= 0);
+      REQUIRE(s.burn_in <= 12);
+      if (s.burn_in > 0) {
+        ++with_burn_in;
+        CHECK(s.burn_in >= 2);
+        CHECK(s.g_l2 == 0.0);  // no real continuation that far out
+      }
+    }
+    INFO(models::to_string(variant) << ": " << with_burn_in << " of 40 G steps had a burn-in");
+    CHECK(with_burn_in >= 8);
+    CHECK(with_burn_in <= 32);
+  }
 }
 
 TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
@@ -249,6 +320,15 @@ TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
   c.hidden = 0;
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("hidden"));
   models::TrainConfig t;
+  t.burn_in = 300;
+  t.burn_in_share = 0.25;
+  REQUIRE(models::TrainConfig::parse(t.to_text()).to_text() == t.to_text());
+  t.burn_in = 1;
+  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("--burn-in"));
+  t.burn_in = 300;
+  t.burn_in_share = 1.5;
+  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("--burn-in-share"));
+  t.burn_in_share = 0.5;
   t.batch = 3;
   REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("even"));
 }
