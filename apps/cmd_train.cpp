@@ -125,6 +125,8 @@ int run_train(int argc, char** argv) {
     ("hidden", "LSTM hidden / MLP width", cxxopts::value<int>())
     ("embed", "Transformer G embedding width", cxxopts::value<int>())
     ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
+    ("anchor", "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper)")
+    ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
     ("batch", "sequences per step (even)", cxxopts::value<int>())
     ("iters", "total iterations", cxxopts::value<long long>())
     ("lr-g", "generator learning rate", cxxopts::value<double>())
@@ -183,7 +185,8 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "hidden", "embed", "embed-d", "batch", "lr-g", "lr-d", "windows", "pred-len", "max-observed"})
+    for (const char* flag : {"variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "batch", "lr-g", "lr-d", "windows", "pred-len",
+                             "max-observed", "burn-in", "burn-in-share"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
   } else {
@@ -199,6 +202,7 @@ int run_train(int argc, char** argv) {
     if (a.count("hidden")) m.hidden = a["hidden"].as<int>();
     if (a.count("embed")) m.embed = a["embed"].as<int>();
     if (a.count("embed-d")) m.embed_d = a["embed-d"].as<int>();
+    if (a.count("attention-window")) m.attention_window = a["attention-window"].as<int>();
     if (a.count("pred-len")) m.pred_len = a["pred-len"].as<int>();
     if (a.count("max-observed")) m.max_observed = a["max-observed"].as<int>();
     if (a.count("windows-per-step")) m.windows_per_step = a["windows-per-step"].as<int>();
@@ -206,6 +210,7 @@ int run_train(int argc, char** argv) {
     m.delta = a.count("delta") > 0;
     m.joint_d = !a.count("one-sample-d");
     m.pair_g = !a.count("one-sample-g");
+    if (a.count("anchor")) m.anchor_input = true;
     m.learned_init = !a.count("zero-init");
     m.spectral_norm_d = !a.count("no-spectral-norm-d");
     m.spectral_norm_g = a.count("spectral-norm-g") > 0;

@@ -34,10 +34,11 @@ WindowMode parse_window_mode(const std::string& s) {
 std::string ModelConfig::to_text() const {
   std::ostringstream o;
   o.precision(17);
-  o << "variant=" << to_string(variant) << "\nhidden=" << hidden << "\nembed=" << embed << "\nembed_d=" << embed_d
+  o << "variant=" << to_string(variant) << "\nhidden=" << hidden << "\nembed=" << embed << "\nembed_d=" << embed_d << "\nattention_window=" << attention_window
     << "\npred_len=" << pred_len << "\nmax_observed=" << max_observed << "\nlearned_init=" << learned_init
     << "\npair_g=" << pair_g << "\njoint_d=" << joint_d << "\ndelta=" << delta << "\nadversarial=" << adversarial
     << "\nspectral_norm_d=" << spectral_norm_d << "\nspectral_norm_g=" << spectral_norm_g << "\npositional_encoding_d=" << positional_encoding_d
+    << "\nanchor_input=" << anchor_input
     << "\nvelocity_scale=" << velocity_scale << "\nacceleration_scale=" << acceleration_scale
     << "\nwindows=" << to_string(windows) << "\nwindows_per_step=" << windows_per_step << "\nmin_window=" << min_window
     << "\n";
@@ -88,6 +89,8 @@ ModelConfig ModelConfig::parse(const std::string& text) {
   c.hidden = to_int("hidden", take("hidden"));
   c.embed = to_int("embed", take("embed"));
   c.embed_d = to_int("embed_d", take("embed_d"));
+  // Written since 2026-12-15; configurations from before had no window (0).
+  c.attention_window = kv.count("attention_window") ? to_int("attention_window", take("attention_window")) : 0;
   c.pred_len = to_int("pred_len", take("pred_len"));
   c.max_observed = to_int("max_observed", take("max_observed"));
   c.learned_init = to_bool("learned_init");
@@ -98,6 +101,7 @@ ModelConfig ModelConfig::parse(const std::string& text) {
   c.spectral_norm_d = to_bool("spectral_norm_d");
   c.spectral_norm_g = to_bool("spectral_norm_g");
   c.positional_encoding_d = to_bool("positional_encoding_d");
+  c.anchor_input = kv.count("anchor_input") ? to_bool("anchor_input") : false;  // since 2026-12-15
   c.velocity_scale = to_double("velocity_scale");
   c.acceleration_scale = to_double("acceleration_scale");
   c.windows = parse_window_mode(take("windows"));
@@ -114,6 +118,8 @@ void ModelConfig::validate() const {
   };
   require(hidden >= 2 && hidden <= 8192, "hidden must be in [2, 8192], got " + std::to_string(hidden));
   require(embed >= 2 && embed <= 8192, "embed must be in [2, 8192], got " + std::to_string(embed));
+  require(attention_window >= 0 && attention_window <= 100000,
+          "attention-window must be in [0, 100000] (0 = unlimited), got " + std::to_string(attention_window));
   require(embed_d >= 2 && embed_d <= 8192, "embed-d must be in [2, 8192], got " + std::to_string(embed_d));
   require(pred_len >= 2 && pred_len <= 1000, "pred-len must be in [2, 1000], got " + std::to_string(pred_len));
   require(max_observed >= 1 && max_observed <= 50, "max-observed must be in [1, 50], got " + std::to_string(max_observed));

@@ -20,6 +20,10 @@ void start_quiet(nn::MLP& head) {
   head.linears().back().weight().value() *= Real(0.01);
   head.linears().back().bias().value().setZero();
 }
+
+bool uses_anchor(const ModelConfig& c) { return c.anchor_input && !c.delta; }
+/// Width of the per-frame input: [x, v] (delta: [x - x0, x0]), plus x - x0 with the anchor.
+Index frame_inputs(const ModelConfig& c) { return (uses_anchor(c) ? 3 : 2) * kFrameDim; }
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -28,8 +32,8 @@ void start_quiet(nn::MLP& head) {
 RnnGenerator::RnnGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       init_(store_, "init", {2 * kFrameDim, 2 * c.hidden, 2 * c.hidden}, rng, {false, 0, nn::Init::TorchDefault, false}),
-      lstm_(store_, "lstm", 2 * kFrameDim + (c.pair_g ? c.hidden : 0), c.hidden, rng),
-      head_(store_, "head", {c.hidden + 2 * kFrameDim, c.hidden, c.hidden, kFrameDim}, rng, head_options(c, Real(0.01))) {
+      lstm_(store_, "lstm", frame_inputs(c) + (c.pair_g ? c.hidden : 0), c.hidden, rng),
+      head_(store_, "head", {c.hidden + frame_inputs(c), c.hidden, c.hidden, kFrameDim}, rng, head_options(c, Real(0.01))) {
   start_quiet(head_);
 }
 
@@ -52,10 +56,13 @@ Var RnnGenerator::step(Var x, Var v) {
   }
   Var a = config_.delta ? ad::sub(x, x0_) : x;
   Var b = config_.delta ? x0_ : v;
-  std::vector<Var> input = {a, b};
-  if (config_.pair_g) input.push_back(ad::pair_max(nn::lstm_hidden(state_)));
-  state_ = lstm_.step(ad::concat_cols(input), state_);
-  Var out = head_(ad::concat_cols({nn::lstm_hidden(state_), a, b}));
+  frame_.assign({a, b});
+  if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
+  input_ = frame_;
+  if (config_.pair_g) input_.push_back(ad::pair_max(nn::lstm_hidden(state_)));
+  state_ = lstm_.step(ad::concat_cols(input_), state_);
+  frame_.insert(frame_.begin(), nn::lstm_hidden(state_));
+  Var out = head_(ad::concat_cols(frame_));
   return config_.delta ? ad::add(x0_, out) : ad::add(x, out);
 }
 
@@ -71,7 +78,7 @@ void RnnGenerator::keep_state_off_tape() {
 TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       velocity_input_scale_(static_cast<Real>(c.velocity_scale > 0 ? c.velocity_scale : 1.0)),
-      embed_(store_, "embed", 2 * kFrameDim, c.embed, rng),
+      embed_(store_, "embed", frame_inputs(c), c.embed, rng),
       self_att_(store_, "self_attention", c.embed, rng),
       cross_att_(store_, "cross_attention", c.embed, rng),
       ln_self_(store_, "ln_self", c.embed),
@@ -83,10 +90,12 @@ TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
 }
 
 void TransformerGenerator::begin(Var x0, Var) {
+  x0_ = x0;
+  x0_kept_ = false;
   for (Memory* m : {&self_memory_, &cross_memory_}) {
     m->keys.clear();
     m->values.clear();
-    m->cache.reset(x0.rows(), config_.embed);
+    m->cache.reset(x0.rows(), config_.embed, 64, config_.attention_window);
   }
 }
 
@@ -94,39 +103,54 @@ Var TransformerGenerator::attend(nn::Attention& att, Var query_from, Var keys_fr
   if (!ad::tape().grad_enabled()) return att.decode(query_from, keys_from, memory.cache);
   // Training: this step's projected key and value join the memory on the tape, and the query
   // attends to all of them (every stored step is in the past, so no mask is needed).
+  // With an attention window only the last attention_window steps take part, as in decode().
   const Index B = query_from.rows();
   memory.keys.push_back(att.key(keys_from));
   memory.values.push_back(att.value(keys_from));
-  const Index t = static_cast<Index>(memory.keys.size());
+  const Index held = static_cast<Index>(memory.keys.size());
+  const Index t = config_.attention_window > 0 ? std::min<Index>(held, config_.attention_window) : held;
+  memory.window_keys.assign(memory.keys.end() - t, memory.keys.end());  // reuses its capacity
+  memory.window_values.assign(memory.values.end() - t, memory.values.end());
   Index* index = ad::tape().scratch_array<Index>(static_cast<std::size_t>(t * B));
   for (Index b = 0; b < B; ++b)
     for (Index s = 0; s < t; ++s) index[b * t + s] = s * B + b;  // time-major -> batch-major
-  Var k = ad::gather_rows(ad::concat_rows(memory.keys), index, t * B);
-  Var v = ad::gather_rows(ad::concat_rows(memory.values), index, t * B);
+  Var k = ad::gather_rows(ad::concat_rows(memory.window_keys), index, t * B);
+  Var v = ad::gather_rows(ad::concat_rows(memory.window_values), index, t * B);
   return att.attend_projected(att.query(query_from), k, v, B, /*causal=*/false);
+}
+
+void TransformerGenerator::keep_state_off_tape() {
+  kept_x0_ = x0_.val();
+  x0_kept_ = true;
 }
 
 void TransformerGenerator::detach_history() {
   if (!ad::tape().grad_enabled()) return;  // still generating: the caches go on serving decode()
   for (Memory* m : {&self_memory_, &cross_memory_}) {
     const Index B = m->cache.batch(), T = m->cache.length(), d = config_.embed;
-    for (Index s = 0; s < T; ++s) {
+    for (Index s = 0; s < T; ++s) {  // oldest first, as attend() appends them
       MatMap k = ad::tape().new_value(B, d), v = ad::tape().new_value(B, d);
       for (Index b = 0; b < B; ++b) {
-        k.row(b) = m->cache.keys(b).row(s);
-        v.row(b) = m->cache.values(b).row(s);
+        k.row(b) = m->cache.keys(b).row(m->cache.slot(s));
+        v.row(b) = m->cache.values(b).row(m->cache.slot(s));
       }
       m->keys.push_back(ad::tape().constant(k));
       m->values.push_back(ad::tape().constant(v));
     }
-    m->cache.reset(B, d);
+    m->cache.reset(B, d, 64, config_.attention_window);
   }
 }
 
 Var TransformerGenerator::step(Var x, Var v) {
   // Velocities are scaled up to the positions' range before the embedding (the discriminators'
   // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
-  Var z = embed_(ad::concat_cols({x, ad::scale(v, velocity_input_scale_)}));
+  if (x0_kept_) {
+    x0_ = ad::tape().constant(kept_x0_);
+    x0_kept_ = false;
+  }
+  frame_.assign({x, ad::scale(v, velocity_input_scale_)});
+  if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
+  Var z = embed_(ad::concat_cols(frame_));
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));

@@ -41,6 +41,7 @@ class Generator {
 
 /// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned
 /// initial state MLP([x0, v0]) -> [h0 | c0]; head MLP([h, x, v]) -> velocity (delta: offset).
+/// With ModelConfig::anchor_input, x - x0 joins both the LSTM input and the head input.
 class RnnGenerator final : public Generator {
  public:
   RnnGenerator(const ModelConfig& config, nn::Rng& rng);
@@ -59,6 +60,7 @@ class RnnGenerator final : public Generator {
   Var state_, x0_;
   Mat kept_state_, kept_x0_;
   bool state_kept_ = false;
+  std::vector<Var> frame_, input_;  // per-step input lists, reused (no allocation per step)
 };
 
 /// Transformer generator: embedding, causal self-attention, batch-cross attention to the
@@ -70,13 +72,14 @@ class TransformerGenerator final : public Generator {
   TransformerGenerator(const ModelConfig& config, nn::Rng& rng);
   void begin(Var x0, Var v0) override;
   Var step(Var x, Var v) override;
-  void keep_state_off_tape() override {}  // caches already live off the tape
+  void keep_state_off_tape() override;    // the caches already live off the tape; x0 is copied
   void detach_history() override;        // moves the KV caches into the tape memories
   ad::ParamStore& params() override { return store_; }
 
  private:
   struct Memory {  // keys/values of past steps of one attention layer
     std::vector<Var> keys, values;  // training: per-step (B,d) tape nodes
+    std::vector<Var> window_keys, window_values;  // the last attention_window of them
     nn::KVCache cache;              // generation
   };
   Var attend(nn::Attention& att, Var query_from, Var keys_from, Memory& memory);
@@ -90,6 +93,10 @@ class TransformerGenerator final : public Generator {
   nn::MLP ff_;
   nn::MLP head_;
   Memory self_memory_, cross_memory_;
+  Var x0_;  // the first frame (anchor input)
+  Mat kept_x0_;
+  bool x0_kept_ = false;
+  std::vector<Var> frame_;  // per-step input list, reused
 };
 
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng);

@@ -63,8 +63,9 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.lambda_l2 = num("lambda_l2");
   c.lambda_rec = num("lambda_rec");
   c.warmup_iters = static_cast<std::int64_t>(integer("warmup_iters", 0, 1e15));
-  c.burn_in = static_cast<int>(integer("burn_in", 0, 100000));
-  c.burn_in_share = num("burn_in_share");
+  // Written since 2026-12-15; configurations from before had no burn-in.
+  c.burn_in = kv.count("burn_in") ? static_cast<int>(integer("burn_in", 0, 100000)) : 0;
+  c.burn_in_share = kv.count("burn_in_share") ? num("burn_in_share") : 0.5;
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;

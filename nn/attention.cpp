@@ -8,12 +8,15 @@
 SUHMO_BEGIN
 namespace nn {
 
-void KVCache::reset(Index batch, Index width, Index capacity) {
+void KVCache::reset(Index batch, Index width, Index capacity, Index window) {
+  SUHMO_CHECK_SHAPE(window >= 0, "KVCache::reset", "needs window >= 0 (0 = unlimited)");
   batch_ = batch;
   width_ = width;
   length_ = 0;
   capacity_ = 0;
-  grow(std::max<Index>(capacity, 1));
+  window_ = window;
+  oldest_ = 0;
+  grow(std::max<Index>(window > 0 ? std::min(capacity, window) : capacity, 1));
 }
 
 void KVCache::grow(Index capacity) {
@@ -30,12 +33,18 @@ void KVCache::grow(Index capacity) {
 void KVCache::append(const Eigen::Ref<const Mat>& k, const Eigen::Ref<const Mat>& v) {
   SUHMO_CHECK_SHAPE(k.rows() == batch_ && k.cols() == width_ && v.rows() == batch_ && v.cols() == width_, "KVCache::append",
                   "expects (" + std::to_string(batch_) + "x" + std::to_string(width_) + ") keys and values");
-  if (length_ == capacity_) grow(2 * capacity_);  // doubling: amortised O(1) per step
-  for (Index b = 0; b < batch_; ++b) {
-    k_.row(b * capacity_ + length_) = k.row(b);
-    v_.row(b * capacity_ + length_) = v.row(b);
+  Index slot = length_;
+  if (window_ > 0 && length_ == window_) {
+    slot = oldest_;  // full: the new step replaces the oldest
+    oldest_ = (oldest_ + 1) % window_;
+  } else if (length_ == capacity_) {
+    grow(window_ > 0 ? std::min(2 * capacity_, window_) : 2 * capacity_);  // doubling: amortised O(1) per step
   }
-  ++length_;
+  for (Index b = 0; b < batch_; ++b) {
+    k_.row(b * capacity_ + slot) = k.row(b);
+    v_.row(b * capacity_ + slot) = v.row(b);
+  }
+  if (slot == length_) ++length_;
 }
 
 Attention::Attention(ParamStore& store, const std::string& name, Index width, Rng& rng)
@@ -65,7 +74,7 @@ Var Attention::attend_projected(Var q, Var k, Var v, Index batch, bool causal) {
 Var Attention::decode(Var x_q, Var x_kv, KVCache& cache) {
   SUHMO_CHECK_SHAPE(!ad::tape().grad_enabled(), "Attention::decode", "is for generation: call it under NoGrad");
   const Index B = x_q.rows();
-  if (cache.length() == 0 && cache.batch() != B) cache.reset(B, width_);
+  if (cache.length() == 0 && cache.batch() != B) cache.reset(B, width_, 64, cache.window());
   Var q = project(x_q, 0), k = project(x_kv, 1), v = project(x_kv, 2);
   cache.append(k.val(), v.val());
   MatMap out = ad::tape().new_value(B, width_);

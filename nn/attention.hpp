@@ -15,20 +15,30 @@ SUHMO_BEGIN
 namespace nn {
 
 /// Keys and values of past steps for `batch` sequences (no gradients: generation only).
+///
+/// With a `window` W > 0 the cache keeps only the last W steps: once full, a new step overwrites
+/// the oldest slot, so a step costs O(W) however long the sequence. Attention without positional
+/// encoding is a function of the *set* of keys, so the slots' order does not matter to decode();
+/// slot(s) gives the chronological order for callers that need it.
 class KVCache {
  public:
-  void reset(Index batch, Index width, Index capacity = 64);
+  void reset(Index batch, Index width, Index capacity = 64, Index window = 0);
+  /// Steps held: min(steps appended, window).
   Index length() const { return length_; }
   Index batch() const { return batch_; }
+  Index window() const { return window_; }
   /// Appends one step: k, v (B, width).
   void append(const Eigen::Ref<const Mat>& k, const Eigen::Ref<const Mat>& v);
-  /// Keys / values of sequence b so far: (length, width).
+  /// Keys / values of sequence b: (length, width), slots in storage order.
   ConstMatMap keys(Index b) const { return ConstMatMap(k_.data() + b * capacity_ * width_, length_, width_); }
   ConstMatMap values(Index b) const { return ConstMatMap(v_.data() + b * capacity_ * width_, length_, width_); }
+  /// The storage slot of the s-th oldest step held (0 <= s < length()).
+  Index slot(Index s) const { return (oldest_ + s) % length_; }
 
  private:
   void grow(Index capacity);
-  Index batch_ = 0, width_ = 0, capacity_ = 0, length_ = 0;
+  Index batch_ = 0, width_ = 0, capacity_ = 0, length_ = 0, window_ = 0;
+  Index oldest_ = 0;  // slot of the oldest step once the window is full (0 before)
   Mat k_, v_;  // (batch * capacity, width), sequence b at rows [b*capacity, b*capacity + length)
 };
 

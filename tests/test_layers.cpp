@@ -131,3 +131,41 @@ TEST_CASE("the KV cache gives what full recomputation gives", "[layers]") {
   CHECK(worst < 1e-12);
   tape().clear();
 }
+
+TEST_CASE("a windowed KV cache attends to exactly the last W steps", "[layers]") {
+  std::mt19937_64 rng(6);
+  const Index B = 3, T = 40, d = 5, W = 7;
+  ParamStore store;
+  nn::Attention att(store, "att", d, rng);
+  Mat X = test::randn(B * T, d, rng);
+  tape().clear();
+  NoGrad ng;
+  nn::KVCache cache;
+  cache.reset(B, d, 2, W);  // capacity 2: growth up to the window is exercised too
+  double worst = 0;
+  for (Index t = 0; t < T; ++t) {
+    TapeScope scope;
+    Mat step(B, d);
+    for (Index b = 0; b < B; ++b) step.row(b) = X.row(b * T + t);
+    Var s = tape().constant(step);
+    Mat y = att.decode(s, s, cache).val();
+    REQUIRE(cache.length() == std::min<Index>(t + 1, W));
+    // Reference: the last query attending (unmasked) to the last min(t+1, W) steps, recomputed.
+    const Index n = std::min<Index>(t + 1, W);
+    Mat recent(B * n, d);
+    for (Index b = 0; b < B; ++b) recent.middleRows(b * n, n) = X.middleRows(b * T + t + 1 - n, n);
+    Mat ref = att(tape().constant(recent), tape().constant(recent), B, true).val();
+    for (Index b = 0; b < B; ++b) worst = std::max(worst, (y.row(b) - ref.row(b * n + n - 1)).cwiseAbs().maxCoeff());
+    // slot() lists the held steps oldest first: slot(n-1) holds step t's key, slot(0) step t+1-n's.
+    Mat oldest_step(B, d);
+    for (Index b = 0; b < B; ++b) oldest_step.row(b) = X.row(b * T + t + 1 - n);
+    Mat newest_key = att.key(s).val(), oldest_key = att.key(tape().constant(oldest_step)).val();
+    for (Index b = 0; b < B; ++b) {
+      REQUIRE((cache.keys(b).row(cache.slot(n - 1)) - newest_key.row(b)).cwiseAbs().maxCoeff() < 1e-12);
+      REQUIRE((cache.keys(b).row(cache.slot(0)) - oldest_key.row(b)).cwiseAbs().maxCoeff() < 1e-12);
+    }
+  }
+  INFO("max |windowed cache - recomputed last W| = " << worst);
+  CHECK(worst < 1e-12);
+  tape().clear();
+}

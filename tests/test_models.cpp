@@ -1,5 +1,7 @@
 // SUHMo models: gradient checks of both generators and all discriminators on tiny sizes, the
 // pair wiring, an L2 over-fitting run, the tiny end-to-end trainer, and resume == uninterrupted.
+#include <optional>
+
 #include "data/synth.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/animator.hpp"
@@ -40,14 +42,17 @@ Var stack(const std::vector<Var>& v) { return concat_rows(v); }
 
 TEST_CASE("both generators pass the gradient check", "[gradcheck][models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
-    for (bool pair_g : {true, false}) {
+    for (int wiring = 0; wiring < 3; ++wiring) {  // paired, one-sample, paired with the anchor input
+      const bool pair_g = wiring != 1;
       ModelConfig c = tiny(variant);
       c.pair_g = pair_g;
+      c.anchor_input = wiring == 2;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       std::mt19937_64 data_rng(5);
       std::vector<Mat> in = frames(2, 4, data_rng);  // two observed frames; v0 is their difference
-      std::string name = std::string(models::to_string(variant)) + (pair_g ? " G" : " G (one-sample)");
+      std::string name = std::string(models::to_string(variant)) + (pair_g ? " G" : " G (one-sample)") +
+                         (c.anchor_input ? " (anchor input)" : "");
       test::check_module(name, g->params(), in, [&](const std::vector<Var>& x) {
         models::Rollout r = models::rollout(*g, {x[0], x[1]}, sub(x[1], x[0]), 3);
         std::vector<Var> out = r.positions;
@@ -113,8 +118,13 @@ TEST_CASE("window draws stay inside the sequence and weigh to one", "[models]") 
 }
 
 TEST_CASE("a burn-in rollout continues the plain rollout and truncates the gradient", "[models]") {
+  // The Transformer with an attention window shorter than the rollout also checks that the
+  // windowed KV cache (decode) and the windowed tape memory (training) hold the same steps.
+  for (int window : {0, 3}) {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    if (window > 0 && variant == models::Variant::Rnn) continue;
     ModelConfig c = tiny(variant);
+    c.attention_window = window;
     nn::Rng rng(21);
     auto g = models::make_generator(c, rng);
     std::mt19937_64 data_rng(22);
@@ -135,7 +145,7 @@ TEST_CASE("a burn-in rollout continues the plain rollout and truncates the gradi
     double worst = 0;
     for (std::size_t t = 0; t < plain.size(); ++t)
       worst = std::max(worst, (r.positions[t].val() - plain[t]).cwiseAbs().maxCoeff());
-    INFO(models::to_string(variant) << ": max |burn-in rollout - plain rollout| " << worst);
+    INFO(models::to_string(variant) << " window " << window << ": max |burn-in rollout - plain rollout| " << worst);
     CHECK(worst < 1e-12);
     std::vector<Var> graded(r.positions.end() - horizon, r.positions.end());
     REQUIRE_FALSE(r.positions[r.positions.size() - horizon - 1].requires_grad());  // the last burn-in frame
@@ -150,6 +160,40 @@ TEST_CASE("a burn-in rollout continues the plain rollout and truncates the gradi
     CHECK(norm > 0);
     tape().clear();
   }
+  }
+}
+
+TEST_CASE("the windowed Transformer G trains on what it generates", "[models]") {
+  // The same rollout on the tape (training path: windowed tape memories) and under NoGrad
+  // (generation path: windowed KV caches), 12 frames with a window of 4.
+  ModelConfig c = tiny(models::Variant::Transformer);
+  c.attention_window = 4;
+  nn::Rng rng(23);
+  auto g = models::make_generator(c, rng);
+  std::mt19937_64 data_rng(24);
+  std::vector<Mat> in = frames(2, 4, data_rng);
+  auto run = [&](bool grad) {
+    std::optional<NoGrad> ng;
+    if (!grad) ng.emplace();
+    models::Rollout r = models::rollout(*g, {tape().constant(in[0]), tape().constant(in[1])}, tape().constant(in[1] - in[0]), 12);
+    std::vector<Mat> out;
+    for (const Var& p : r.positions) out.push_back(p.val());
+    return out;
+  };
+  std::vector<Mat> trained = run(true), generated = run(false);
+  tape().clear();
+  double worst = 0;
+  for (std::size_t t = 0; t < trained.size(); ++t) worst = std::max(worst, (trained[t] - generated[t]).cwiseAbs().maxCoeff());
+  INFO("max |tape path - KV-cache path| " << worst);
+  CHECK(worst < 1e-12);
+  // And the window matters: without it the 12th frame differs.
+  c.attention_window = 0;
+  nn::Rng rng_again(23);
+  auto unwindowed = models::make_generator(c, rng_again);
+  NoGrad ng;
+  models::Rollout r = models::rollout(*unwindowed, {tape().constant(in[0]), tape().constant(in[1])}, tape().constant(in[1] - in[0]), 12);
+  CHECK((r.positions.back().val() - generated.back()).cwiseAbs().maxCoeff() > 1e-9);
+  tape().clear();
 }
 
 TEST_CASE("the pair wiring: the partner changes the output unless G is one-sample", "[models]") {
