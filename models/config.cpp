@@ -38,7 +38,7 @@ std::string ModelConfig::to_text() const {
     << "\npred_len=" << pred_len << "\nmax_observed=" << max_observed << "\nlearned_init=" << learned_init
     << "\npair_g=" << pair_g << "\njoint_d=" << joint_d << "\ndelta=" << delta << "\nadversarial=" << adversarial
     << "\nspectral_norm_d=" << spectral_norm_d << "\nspectral_norm_g=" << spectral_norm_g << "\npositional_encoding_d=" << positional_encoding_d
-    << "\nanchor_input=" << anchor_input
+    << "\nanchor_input=" << anchor_input << "\nhead_skip=" << head_skip
     << "\nvelocity_scale=" << velocity_scale << "\nacceleration_scale=" << acceleration_scale
     << "\nwindows=" << to_string(windows) << "\nwindows_per_step=" << windows_per_step << "\nmin_window=" << min_window
     << "\n";
@@ -102,6 +102,7 @@ ModelConfig ModelConfig::parse(const std::string& text) {
   c.spectral_norm_g = to_bool("spectral_norm_g");
   c.positional_encoding_d = to_bool("positional_encoding_d");
   c.anchor_input = kv.count("anchor_input") ? to_bool("anchor_input") : false;  // since 2026-12-15
+  c.head_skip = kv.count("head_skip") ? to_bool("head_skip") : false;            // since 2026-12-15
   c.velocity_scale = to_double("velocity_scale");
   c.acceleration_scale = to_double("acceleration_scale");
   c.windows = parse_window_mode(take("windows"));

@@ -39,7 +39,12 @@ struct ModelConfig {
   /// Anchor input (not in the paper): G also sees x_t - x_0, the displacement from the
   /// reference, at every step, so it can tell how far it has wandered long after its recurrent
   /// state has forgotten the first frame (velocity G only; the delta baseline has it already).
-  bool anchor_input = false;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  bool anchor_input = false;
+  /// Transformer G: the head sees [y, x, v] (and x - x0 with the anchor), the current frame next
+  /// to the attention output, as the RNN head sees [h, x, v]. Without it, the frame reaches the
+  /// head only through the embedding and three LayerNorms, and G learned to move at a quarter of
+  /// the data's speed (docs/training.md). Not in the paper.
+  bool head_skip = true;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
   /// The discriminators see [x, velocity_scale v, acceleration_scale a]: per-frame velocities are
   /// ~100x smaller than positions in the unit square, so unscaled they barely register in D's
   /// first layer (and spectral norm keeps D from growing the weights to compensate). The trainer

@@ -85,7 +85,8 @@ TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
       ln_cross_(store_, "ln_cross", c.embed),
       ln_ff_(store_, "ln_ff", c.embed),
       ff_(store_, "ff", {c.embed, c.hidden, c.embed}, rng, {false, Real(0.2), nn::Init::TorchDefault, false}),
-      head_(store_, "head", {c.embed, c.hidden, kFrameDim}, rng, {true, Real(0.2), nn::Init::TorchDefault, false}) {
+      head_(store_, "head", {c.embed + (c.head_skip ? frame_inputs(c) : 0), c.hidden, kFrameDim}, rng,
+            {true, Real(0.2), nn::Init::TorchDefault, false}) {
   start_quiet(head_);
 }
 
@@ -154,7 +155,9 @@ Var TransformerGenerator::step(Var x, Var v) {
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
-  return ad::add(x, head_(y));
+  if (!config_.head_skip) return ad::add(x, head_(y));
+  frame_.insert(frame_.begin(), y);  // [y, x, s v (, x - x0)], as the RNN head's [h, x, v]
+  return ad::add(x, head_(ad::concat_cols(frame_)));
 }
 
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng) {
