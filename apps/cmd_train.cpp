@@ -122,6 +122,7 @@ int run_train(int argc, char** argv) {
     ("resume", "continue the run in --out from its checkpoint")
     ("preset", "cpu (default: 2-core sized) or paper (hidden 1024, batch 120, lr 2e-5/1e-5, decay x0.1 at 60k)", cxxopts::value<std::string>()->default_value("cpu"))
     ("variant", "rnn or transformer", cxxopts::value<std::string>()->default_value("rnn"))
+    ("d-variant", "sequence discriminators: rnn or transformer (default: the same as --variant)", cxxopts::value<std::string>())
     ("hidden", "LSTM hidden / MLP width", cxxopts::value<int>())
     ("embed", "Transformer G embedding width", cxxopts::value<int>())
     ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
@@ -186,7 +187,7 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-head-skip", "batch", "lr-g", "lr-d", "windows", "pred-len",
+    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-head-skip", "batch", "lr-g", "lr-d", "windows", "pred-len",
                              "max-observed", "burn-in", "burn-in-share"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
@@ -196,6 +197,7 @@ int run_train(int argc, char** argv) {
     apply_preset(a["preset"].as<std::string>(), m, t);
     try {
       m.variant = models::parse_variant(a["variant"].as<std::string>());
+      if (a.count("d-variant")) m.d_variant = models::parse_variant(a["d-variant"].as<std::string>());
       if (a.count("windows")) m.windows = models::parse_window_mode(a["windows"].as<std::string>());
     } catch (const std::invalid_argument& e) {
       throw UsageError(e.what());

@@ -34,7 +34,7 @@ WindowMode parse_window_mode(const std::string& s) {
 std::string ModelConfig::to_text() const {
   std::ostringstream o;
   o.precision(17);
-  o << "variant=" << to_string(variant) << "\nhidden=" << hidden << "\nembed=" << embed << "\nembed_d=" << embed_d << "\nattention_window=" << attention_window
+  o << "variant=" << to_string(variant) << "\nd_variant=" << (d_variant ? to_string(*d_variant) : "same") << "\nhidden=" << hidden << "\nembed=" << embed << "\nembed_d=" << embed_d << "\nattention_window=" << attention_window
     << "\npred_len=" << pred_len << "\nmax_observed=" << max_observed << "\nlearned_init=" << learned_init
     << "\npair_g=" << pair_g << "\njoint_d=" << joint_d << "\ndelta=" << delta << "\nadversarial=" << adversarial
     << "\nspectral_norm_d=" << spectral_norm_d << "\nspectral_norm_g=" << spectral_norm_g << "\npositional_encoding_d=" << positional_encoding_d
@@ -86,6 +86,10 @@ ModelConfig ModelConfig::parse(const std::string& text) {
     }
   };
   c.variant = parse_variant(take("variant"));
+  if (kv.count("d_variant")) {  // written since 2026-12-15
+    const std::string d = take("d_variant");
+    if (d != "same") c.d_variant = parse_variant(d);
+  }
   c.hidden = to_int("hidden", take("hidden"));
   c.embed = to_int("embed", take("embed"));
   c.embed_d = to_int("embed_d", take("embed_d"));

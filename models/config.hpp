@@ -3,6 +3,7 @@
 // describes its model.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "autograd/real.hpp"
@@ -19,6 +20,8 @@ enum class WindowMode {
 
 struct ModelConfig {
   Variant variant = Variant::Rnn;
+  /// The sequence discriminators' kind; unset = the generator's variant (the paper pairs them).
+  std::optional<Variant> d_variant;
   int hidden = 256;         ///< LSTM hidden size (G and sequence Ds), MLP and feed-forward width
   int embed = 256;          ///< Transformer G embedding width (paper: 1024)
   int embed_d = 128;        ///< Transformer D embedding width (paper: 128)
@@ -54,6 +57,8 @@ struct ModelConfig {
   WindowMode windows = WindowMode::Random;
   int windows_per_step = 2;  ///< Random mode: window draws per D evaluation
   int min_window = 5;        ///< shortest window (paper grid starts at 5)
+
+  Variant discriminator_variant() const { return d_variant.value_or(variant); }
 
   /// key=value lines; parse() accepts exactly what to_text() writes.
   std::string to_text() const;

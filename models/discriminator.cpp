@@ -60,7 +60,7 @@ SequenceDiscriminator::SequenceDiscriminator(ad::ParamStore& store, const std::s
                                              bool joint, nn::Rng& rng)
     : Module(store, name), config_(c), joint_(joint) {
   const Index H = c.hidden;
-  if (c.variant == Variant::Rnn) {
+  if (c.discriminator_variant() == Variant::Rnn) {
     lstm_ = std::make_unique<nn::LSTM>(store, child("lstm"), kFeatureDim, H, rng);
     head_ = std::make_unique<nn::MLP>(store, child("head"), std::vector<Index>{H, H, 1}, rng,
                                       nn::MLPOptions{false, Real(0.2), nn::Init::TorchDefault, c.spectral_norm_d});
@@ -85,7 +85,7 @@ Var SequenceDiscriminator::score(const std::vector<Var>& features, const Window&
   std::vector<Var> frames(features.begin() + w.start, features.begin() + w.start + w.length);
   Var time_major = ad::concat_rows(frames);  // (tau*B, 408), row t*B + b
   const Index B = features[0].rows();
-  return config_.variant == Variant::Rnn ? score_rnn(time_major, w.length, B) : score_transformer(time_major, w.length, B);
+  return config_.discriminator_variant() == Variant::Rnn ? score_rnn(time_major, w.length, B) : score_transformer(time_major, w.length, B);
 }
 
 Var SequenceDiscriminator::score_rnn(Var x, Index steps, Index batch) {

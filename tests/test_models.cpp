@@ -360,6 +360,17 @@ TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
   c.windows = models::WindowMode::Grid;
   c.joint_d = false;
   REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
+  REQUIRE(ModelConfig::parse(c.to_text()).discriminator_variant() == models::Variant::Transformer);
+  c.d_variant = models::Variant::Rnn;  // a Transformer G judged by LSTM discriminators
+  REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
+  REQUIRE(ModelConfig::parse(c.to_text()).discriminator_variant() == models::Variant::Rnn);
+  {
+    nn::Rng rng(1);
+    models::Discriminators d(ModelConfig::parse(c.to_text()), rng);
+    bool has_lstm = false;
+    for (const auto& p : d.params().params()) has_lstm = has_lstm || p.name.find("lstm") != std::string::npos;
+    CHECK(has_lstm);
+  }
   REQUIRE_THROWS_WITH(ModelConfig::parse("variant=cnn\n"), Catch::Contains("variant"));
   c.hidden = 0;
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("hidden"));
