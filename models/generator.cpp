@@ -143,12 +143,12 @@ void TransformerGenerator::detach_history() {
 }
 
 Var TransformerGenerator::step(Var x, Var v) {
-  // Velocities are scaled up to the positions' range before the embedding (the discriminators'
-  // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
   if (x0_kept_) {
     x0_ = ad::tape().constant(kept_x0_);
     x0_kept_ = false;
   }
+  // Velocities are scaled up to the positions' range before the embedding (the discriminators'
+  // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
   frame_.assign({x, ad::scale(v, velocity_input_scale_)});
   if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
   Var z = embed_(ad::concat_cols(frame_));

@@ -63,10 +63,12 @@ class RnnGenerator final : public Generator {
   std::vector<Var> frame_, input_;  // per-step input lists, reused (no allocation per step)
 };
 
-/// Transformer generator: embedding, causal self-attention, batch-cross attention to the
-/// partner (keys from the partner's post-self-attention states), feed-forward, post-LayerNorm,
-/// no positional encoding; head MLP -> velocity. Decoding uses key/value memories: on the tape
-/// for training (differentiable), KV caches for generation (O(t) per frame).
+/// Transformer generator: embedding of [x, s v] (s = ModelConfig::velocity_scale; with the
+/// anchor also x - x0), causal self-attention, batch-cross attention to the partner (keys from
+/// the partner's post-self-attention states), feed-forward, post-LayerNorm, no positional
+/// encoding; head MLP on [y, x, s v] (head_skip; else y) -> velocity. Decoding uses key/value
+/// memories: on the tape for training (differentiable), KV caches for generation; with an
+/// attention window both hold the last attention_window steps, so a frame costs O(window).
 class TransformerGenerator final : public Generator {
  public:
   TransformerGenerator(const ModelConfig& config, nn::Rng& rng);
