@@ -128,6 +128,7 @@ int run_train(int argc, char** argv) {
     ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
     ("anchor", "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper)")
     ("no-head-skip", "Transformer G: the head sees the attention output only (before 2026-12-15)")
+    ("mean-reversion", "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper)", cxxopts::value<double>())
     ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
     ("batch", "sequences per step (even)", cxxopts::value<int>())
     ("iters", "total iterations", cxxopts::value<long long>())
@@ -187,7 +188,7 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-head-skip", "batch", "lr-g", "lr-d", "windows", "pred-len",
+    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-head-skip", "mean-reversion", "batch", "lr-g", "lr-d", "windows", "pred-len",
                              "max-observed", "burn-in", "burn-in-share"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
@@ -215,6 +216,7 @@ int run_train(int argc, char** argv) {
     m.pair_g = !a.count("one-sample-g");
     if (a.count("anchor")) m.anchor_input = true;
     if (a.count("no-head-skip")) m.head_skip = false;
+    if (a.count("mean-reversion")) m.mean_reversion = a["mean-reversion"].as<double>();
     m.learned_init = !a.count("zero-init");
     m.spectral_norm_d = !a.count("no-spectral-norm-d");
     m.spectral_norm_g = a.count("spectral-norm-g") > 0;

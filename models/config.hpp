@@ -47,7 +47,12 @@ struct ModelConfig {
   /// to the attention output, as the RNN head sees [h, x, v]. Without it, the frame reaches the
   /// head only through the embedding and three LayerNorms, and G learned to move at a quarter of
   /// the data's speed (docs/training.md). Not in the paper.
-  bool head_skip = true;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  bool head_skip = true;
+  /// Mean reversion (not in the paper; 0 = off): x_t = x_{t-1} + G(...) - k (x_{t-1} - x_0).
+  /// A leaky integrator: a small constant bias in G's velocities then settles at an offset of
+  /// bias / k from the reference instead of growing without bound over hundreds of frames
+  /// (training windows are 45 frames long, too short for D to see such a bias). Velocity G only.
+  double mean_reversion = 0;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
   /// The discriminators see [x, velocity_scale v, acceleration_scale a]: per-frame velocities are
   /// ~100x smaller than positions in the unit square, so unscaled they barely register in D's
   /// first layer (and spectral norm keeps D from growing the weights to compensate). The trainer

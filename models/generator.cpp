@@ -24,6 +24,13 @@ void start_quiet(nn::MLP& head) {
 bool uses_anchor(const ModelConfig& c) { return c.anchor_input && !c.delta; }
 /// Width of the per-frame input: [x, v] (delta: [x - x0, x0]), plus x - x0 with the anchor.
 Index frame_inputs(const ModelConfig& c) { return (uses_anchor(c) ? 3 : 2) * kFrameDim; }
+
+/// x + velocity, pulled back towards x0 by ModelConfig::mean_reversion.
+Var integrate(const ModelConfig& c, Var x, Var velocity, Var x0) {
+  Var next = ad::add(x, velocity);
+  if (c.mean_reversion > 0) next = ad::sub(next, ad::scale(ad::sub(x, x0), static_cast<Real>(c.mean_reversion)));
+  return next;
+}
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -63,7 +70,7 @@ Var RnnGenerator::step(Var x, Var v) {
   state_ = lstm_.step(ad::concat_cols(input_), state_);
   frame_.insert(frame_.begin(), nn::lstm_hidden(state_));
   Var out = head_(ad::concat_cols(frame_));
-  return config_.delta ? ad::add(x0_, out) : ad::add(x, out);
+  return config_.delta ? ad::add(x0_, out) : integrate(config_, x, out, x0_);
 }
 
 void RnnGenerator::keep_state_off_tape() {
@@ -155,9 +162,9 @@ Var TransformerGenerator::step(Var x, Var v) {
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
-  if (!config_.head_skip) return ad::add(x, head_(y));
+  if (!config_.head_skip) return integrate(config_, x, head_(y), x0_);
   frame_.insert(frame_.begin(), y);  // [y, x, s v (, x - x0)], as the RNN head's [h, x, v]
-  return ad::add(x, head_(ad::concat_cols(frame_)));
+  return integrate(config_, x, head_(ad::concat_cols(frame_)), x0_);
 }
 
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng) {

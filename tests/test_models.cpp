@@ -47,12 +47,13 @@ TEST_CASE("both generators pass the gradient check", "[gradcheck][models]") {
       ModelConfig c = tiny(variant);
       c.pair_g = pair_g;
       c.anchor_input = wiring == 2;
+      c.mean_reversion = wiring == 2 ? 0.1 : 0.0;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       std::mt19937_64 data_rng(5);
       std::vector<Mat> in = frames(2, 4, data_rng);  // two observed frames; v0 is their difference
       std::string name = std::string(models::to_string(variant)) + (pair_g ? " G" : " G (one-sample)") +
-                         (c.anchor_input ? " (anchor input)" : "");
+                         (c.anchor_input ? " (anchor input, mean reversion)" : "");
       test::check_module(name, g->params(), in, [&](const std::vector<Var>& x) {
         models::Rollout r = models::rollout(*g, {x[0], x[1]}, sub(x[1], x[0]), 3);
         std::vector<Var> out = r.positions;
@@ -194,6 +195,30 @@ TEST_CASE("the windowed Transformer G trains on what it generates", "[models]") 
   models::Rollout r = models::rollout(*unwindowed, {tape().constant(in[0]), tape().constant(in[1])}, tape().constant(in[1] - in[0]), 12);
   CHECK((r.positions.back().val() - generated.back()).cwiseAbs().maxCoeff() > 1e-9);
   tape().clear();
+}
+
+TEST_CASE("mean reversion pulls a still generator back to the reference", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    c.mean_reversion = 0.25;
+    nn::Rng rng(31);
+    auto g = models::make_generator(c, rng);
+    // Zero every output layer (the head's last Linear): G predicts velocity 0, so the only
+    // motion left is the pull x_t = x_{t-1} - k (x_{t-1} - x_0).
+    for (const auto& p : g->params().params())
+      if (p.name.find("head.") != std::string::npos) g->params().find(p.name).value().setZero();
+    std::mt19937_64 data_rng(32);
+    std::vector<Mat> in = frames(2, 2, data_rng);
+    NoGrad ng;
+    models::Rollout r = models::rollout(*g, {tape().constant(in[0]), tape().constant(in[1])}, tape().constant(in[1] - in[0]), 3);
+    Mat expected = in[1];
+    for (int t = 2; t < 5; ++t) {
+      expected = expected - 0.25 * (expected - in[0]);
+      INFO(models::to_string(variant) << " frame " << t);
+      CHECK((r.positions[t].val() - expected).cwiseAbs().maxCoeff() < 1e-12);
+    }
+    tape().clear();
+  }
 }
 
 TEST_CASE("the pair wiring: the partner changes the output unless G is one-sample", "[models]") {
@@ -362,6 +387,8 @@ TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
   REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
   REQUIRE(ModelConfig::parse(c.to_text()).discriminator_variant() == models::Variant::Transformer);
   c.d_variant = models::Variant::Rnn;  // a Transformer G judged by LSTM discriminators
+  c.mean_reversion = 0.02;
+  c.anchor_input = true;
   REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
   REQUIRE(ModelConfig::parse(c.to_text()).discriminator_variant() == models::Variant::Rnn);
   {
