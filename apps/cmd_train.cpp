@@ -159,6 +159,8 @@ int run_train(int argc, char** argv) {
     ("seed", "random seed", cxxopts::value<unsigned long long>()->default_value("1"))
     ("threads", "OpenMP threads (0 = OMP_NUM_THREADS or all cores)", cxxopts::value<int>()->default_value("0"))
     ("checkpoint-every", "iterations between checkpoints", cxxopts::value<long long>()->default_value("200"))
+    ("keep-every", "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER (a run directory each, for generate/eval; 0 = none)",
+     cxxopts::value<long long>()->default_value("0"))
     ("time-budget", "stop (with a checkpoint) after this many seconds of training", cxxopts::value<double>()->default_value("0"))
     ("quiet", "no progress lines")
     ("h,help", "show this help");
@@ -245,6 +247,8 @@ int run_train(int argc, char** argv) {
   }
   const long long every = a["checkpoint-every"].as<long long>();
   require_range<long long>("checkpoint-every", every, 1, 1000000000);
+  const long long keep_every = a["keep-every"].as<long long>();
+  require_range<long long>("keep-every", keep_every, 0, 1000000000);
   const double budget = a["time-budget"].as<double>();
   if (budget < 0) throw UsageError("--time-budget must be >= 0");
 
@@ -300,6 +304,17 @@ int run_train(int argc, char** argv) {
       flush_csv(csv, run, last_saved);
       save(run, trainer);
       last_saved = trainer.iteration();
+    }
+    if (keep_every > 0 && trainer.iteration() % keep_every == 0) {
+      // GAN quality moves up and down during training: snapshots let a model be selected on
+      // held-out data afterwards (scripts/select_snapshot.py), not just the last one taken.
+      char name[32];
+      std::snprintf(name, sizeof name, "%08lld", static_cast<long long>(trainer.iteration()));
+      const std::string dir = run + "/snapshots/" + name;
+      std::error_code ec;
+      fs::create_directories(dir, ec);
+      if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+      nn::save_checkpoint(checkpoint_path(dir), trainer.checkpoint());
     }
     if (!quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
       double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);

@@ -20,24 +20,15 @@ def speed_per_iod(x):  # x: [T, 68, 2] -> per-frame mean landmark speed / IOD
     return np.linalg.norm(np.diff(x, axis=0), axis=-1).mean(-1) / iod(x[1:])
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('run')
-    ap.add_argument('--data', default=os.path.join(os.path.dirname(__file__), '..', '..', 'shared', 'data', 'landmarks'))
-    ap.add_argument('--split', default='test')
-    ap.add_argument('--frames', type=int, default=400)
-    ap.add_argument('--samples', type=int, default=4)
-    ap.add_argument('--binary', default=os.path.join(os.path.dirname(__file__), '..', 'build', 'suhmo'))
-    a = ap.parse_args()
-    with open(os.path.join(a.data, 'manifest.csv')) as f:
-        files = [r['file'] for r in csv.DictReader(f) if r['split'] == a.split]
+def measure(run, data, files, frames, samples, binary):
+    """Generates `samples` x `frames` from frame 0 of every file; returns the issue-3 figures."""
     ratios, gen_speed, real_speed, spread = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k, name in enumerate(files):
-            ref = os.path.join(a.data, name)
+            ref = os.path.join(data, name)
             out = os.path.join(tmp, f'g{k}.npy')
-            subprocess.run([a.binary, 'generate', '--model', a.run, '--reference', ref, '--frames', str(a.frames),
-                            '--samples', str(a.samples), '--seed', str(k + 1), '--out', out],
+            subprocess.run([binary, 'generate', '--model', run, '--reference', ref, '--frames', str(frames),
+                            '--samples', str(samples), '--seed', str(k + 1), '--out', out],
                            check=True, stdout=subprocess.DEVNULL)
             g = np.load(out).astype(np.float64)
             real = np.load(ref).astype(np.float64)
@@ -47,18 +38,38 @@ def main():
             d = [np.linalg.norm(g[i] - g[j], axis=-1).mean() / iod(g[i, 0]) for i in range(len(g)) for j in range(i + 1, len(g))]
             spread.append(np.mean(d))
     r = np.concatenate([x.ravel() for x in ratios])
+    gs, rs = np.mean(gen_speed), np.mean(real_speed)
+    return {'ratios': np.stack(ratios), 'iod_min': r.min(), 'iod_max': r.max(), 'gen_speed': gs, 'real_speed': rs,
+            'speed_ratio': gs / rs, 'spread': np.mean(spread),
+            'met': bool(0.7 <= r.min() and r.max() <= 1.4 and 0.5 <= gs / rs <= 2 and np.mean(spread) > 0.01)}
+
+
+def split_files(data, split):
+    with open(os.path.join(data, 'manifest.csv')) as f:
+        return [r['file'] for r in csv.DictReader(f) if r['split'] == split]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('run')
+    ap.add_argument('--data', default=os.path.join(os.path.dirname(__file__), '..', '..', 'shared', 'data', 'landmarks'))
+    ap.add_argument('--split', default='test')
+    ap.add_argument('--frames', type=int, default=400)
+    ap.add_argument('--samples', type=int, default=4)
+    ap.add_argument('--binary', default=os.path.join(os.path.dirname(__file__), '..', 'build', 'suhmo'))
+    a = ap.parse_args()
+    files = split_files(a.data, a.split)
+    m = measure(a.run, a.data, files, a.frames, a.samples, a.binary)
+    r = m['ratios']
     print(f'references: {len(files)} ({a.split}), {a.samples} samples x {a.frames} frames each')
     print(f'IOD / reference IOD: min {r.min():.2f}, max {r.max():.2f}, 1st-99th percentile {np.percentile(r, 1):.2f}..{np.percentile(r, 99):.2f}')
-    blocks = np.stack([x for x in ratios])  # refs, S, T
     for b in range(0, a.frames + 1, 100):
-        sl = blocks[:, :, b:b + 100]
+        sl = r[:, :, b:b + 100]
         print(f'  frames {b:4d}-{b + 99:4d}: IOD ratio {sl.min():.2f}..{sl.max():.2f}')
-    gs, rs = np.mean(gen_speed), np.mean(real_speed)
-    print(f'mean speed / IOD per frame: generated {gs:.4f}, real {rs:.4f}, ratio {gs / rs:.2f}')
-    print(f'mean distance between samples of one reference: {np.mean(spread):.3f} IOD')
-    ok = 0.7 <= r.min() and r.max() <= 1.4 and 0.5 <= gs / rs <= 2 and np.mean(spread) > 0.01
-    print('criteria (IOD 0.7-1.4x, speed 0.5-2x, samples differ):', 'met' if ok else 'NOT met')
-    return 0 if ok else 1
+    print(f"mean speed / IOD per frame: generated {m['gen_speed']:.4f}, real {m['real_speed']:.4f}, ratio {m['speed_ratio']:.2f}")
+    print(f"mean distance between samples of one reference: {m['spread']:.3f} IOD")
+    print('criteria (IOD 0.7-1.4x, speed 0.5-2x, samples differ):', 'met' if m['met'] else 'NOT met')
+    return 0 if m['met'] else 1
 
 
 if __name__ == '__main__':

@@ -164,3 +164,31 @@ TEST_CASE("a full disk (file-size limit) gives a clear error and keeps the last 
     CHECK(checkpoint_iteration(run) == 3);
   }
 }
+
+TEST_CASE("--keep-every leaves loadable snapshots that generate, and is range-checked", "[reliability]") {
+  const fs::path run = temp_dir("snapshots") / "run";
+  std::vector<std::string> args = train_args(run, 6, 3);
+  args.insert(args.end(), {"--keep-every", "2"});
+  exec_ok(args);
+  for (long long it : {2, 4, 6}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%08lld", it);
+    const fs::path snap = run / "snapshots" / name;
+    INFO(snap);
+    REQUIRE(checkpoint_iteration(snap) == it);
+  }
+  REQUIRE_FALSE(fs::exists(run / "snapshots" / "00000003"));
+  const fs::path out = run.parent_path() / "g.npy";
+  fs::path reference;
+  for (const auto& e : fs::directory_iterator(fs::path(tiny_data()) / "train"))
+    if (e.path().extension() == ".npy") reference = e.path();
+  REQUIRE_FALSE(reference.empty());
+  exec_ok({"generate", "--model", (run / "snapshots" / "00000004").string(), "--reference", reference.string(), "--frames", "5",
+           "--samples", "2", "--out", out.string()});
+  REQUIRE(fs::exists(out));
+  std::vector<std::string> bad = train_args(run.parent_path() / "bad", 2);
+  bad.insert(bad.end(), {"--keep-every", "-1"});
+  const Result r = exec_suhmo(bad);
+  CHECK(r.code != 0);
+  CHECK(r.err.find("--keep-every") != std::string::npos);
+}
