@@ -43,8 +43,12 @@ void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
   } else if (preset == "cpu") {
     // Measured (docs/training.md): at hidden 128 / batch 32, 400 iterations left faces that
     // grow 30x over 400 frames; hidden 64 / batch 16 at 2.5x the learning rates reached a face
-    // that keeps its size (0.4-1.6x) and moves at the data's speed by 3000 iterations.
+    // that keeps its size (0.4-1.6x) and moves at the data's speed by 3000 iterations. The
+    // anchor input and the burn-in cut the 400-frame drift of both variants (RNN: 20x -> 5x;
+    // Transformer: 2.3x -> 1.16x) without slowing the motion down.
     m.hidden = 64;
+    m.anchor_input = true;
+    t.burn_in = 360;
     m.embed = 64;
     m.embed_d = 32;
     t.batch = 16;
@@ -126,7 +130,8 @@ int run_train(int argc, char** argv) {
     ("hidden", "LSTM hidden / MLP width", cxxopts::value<int>())
     ("embed", "Transformer G embedding width", cxxopts::value<int>())
     ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
-    ("anchor", "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper)")
+    ("anchor", "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper; on in the cpu preset)")
+    ("no-anchor", "turn the anchor input off (the paper's generator)")
     ("no-head-skip", "Transformer G: the head sees the attention output only (before 2026-12-15)")
     ("mean-reversion", "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper)", cxxopts::value<double>())
     ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
@@ -140,7 +145,7 @@ int run_train(int argc, char** argv) {
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
     ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
-    ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper)", cxxopts::value<int>())
+    ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper; cpu preset: 360)", cxxopts::value<int>())
     ("burn-in-share", "share of the steps with a burn-in (default 0.5)", cxxopts::value<double>())
     ("pred-len", "generated frames per training sequence", cxxopts::value<int>())
     ("max-observed", "up to this many real frames before generating", cxxopts::value<int>())
@@ -190,7 +195,7 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-head-skip", "mean-reversion", "batch", "lr-g", "lr-d", "windows", "pred-len",
+    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor", "no-head-skip", "mean-reversion", "batch", "lr-g", "lr-d", "windows", "pred-len",
                              "max-observed", "burn-in", "burn-in-share"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
@@ -216,7 +221,9 @@ int run_train(int argc, char** argv) {
     m.delta = a.count("delta") > 0;
     m.joint_d = !a.count("one-sample-d");
     m.pair_g = !a.count("one-sample-g");
+    if (a.count("anchor") && a.count("no-anchor")) throw UsageError("--anchor and --no-anchor contradict each other");
     if (a.count("anchor")) m.anchor_input = true;
+    if (a.count("no-anchor")) m.anchor_input = false;
     if (a.count("no-head-skip")) m.head_skip = false;
     if (a.count("mean-reversion")) m.mean_reversion = a["mean-reversion"].as<double>();
     m.learned_init = !a.count("zero-init");

@@ -77,7 +77,7 @@ reference=$(ls "$data"/test/*.npy | head -1)
 "$suhmo" generate --model "$model" --reference "$reference" --frames 199 --samples 3 --seed 2 \
   --out "$work/generated.npy" --threads 1
 "$suhmo" render --input "$work/generated.npy" --out "$out/generated_sheet.png" --size 96 > /dev/null
-"$suhmo" render --input "$work/generated.npy" --out "$out/generated.gif" --size 96 --frames 0:100 > /dev/null
+"$suhmo" render --input "$work/generated.npy" --out "$out/generated.gif" --size 96 --frames 0:75 > /dev/null
 "$suhmo" render --input "$work/generated.npy" --out "$out/generated_motion_map.png" --size 160 --motion-map --frames 0:50 > /dev/null
 
 for f in synthetic_sheet.png synthetic.gif synthetic_motion_map.png generated_sheet.png generated.gif generated_motion_map.png; do
