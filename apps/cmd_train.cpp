@@ -134,6 +134,7 @@ int run_train(int argc, char** argv) {
     ("no-anchor", "turn the anchor input off (the paper's generator)")
     ("no-head-skip", "Transformer G: the head sees the attention output only (before 2026-12-15)")
     ("mean-reversion", "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper)", cxxopts::value<double>())
+    ("velocity-modes", "G's velocity is a combination of the K principal directions of real velocities (0 = free, the paper)", cxxopts::value<int>())
     ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
     ("batch", "sequences per step (even)", cxxopts::value<int>())
     ("iters", "total iterations", cxxopts::value<long long>())
@@ -195,7 +196,7 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor", "no-head-skip", "mean-reversion", "batch", "lr-g", "lr-d", "windows", "pred-len",
+    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor", "no-head-skip", "mean-reversion", "velocity-modes", "batch", "lr-g", "lr-d", "windows", "pred-len",
                              "max-observed", "burn-in", "burn-in-share"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
@@ -226,6 +227,7 @@ int run_train(int argc, char** argv) {
     if (a.count("no-anchor")) m.anchor_input = false;
     if (a.count("no-head-skip")) m.head_skip = false;
     if (a.count("mean-reversion")) m.mean_reversion = a["mean-reversion"].as<double>();
+    if (a.count("velocity-modes")) m.velocity_modes = a["velocity-modes"].as<int>();
     m.learned_init = !a.count("zero-init");
     m.spectral_norm_d = !a.count("no-spectral-norm-d");
     m.spectral_norm_g = a.count("spectral-norm-g") > 0;

@@ -38,7 +38,7 @@ std::string ModelConfig::to_text() const {
     << "\npred_len=" << pred_len << "\nmax_observed=" << max_observed << "\nlearned_init=" << learned_init
     << "\npair_g=" << pair_g << "\njoint_d=" << joint_d << "\ndelta=" << delta << "\nadversarial=" << adversarial
     << "\nspectral_norm_d=" << spectral_norm_d << "\nspectral_norm_g=" << spectral_norm_g << "\npositional_encoding_d=" << positional_encoding_d
-    << "\nanchor_input=" << anchor_input << "\nhead_skip=" << head_skip << "\nmean_reversion=" << mean_reversion
+    << "\nanchor_input=" << anchor_input << "\nhead_skip=" << head_skip << "\nmean_reversion=" << mean_reversion << "\nvelocity_modes=" << velocity_modes
     << "\nvelocity_scale=" << velocity_scale << "\nacceleration_scale=" << acceleration_scale
     << "\nwindows=" << to_string(windows) << "\nwindows_per_step=" << windows_per_step << "\nmin_window=" << min_window
     << "\n";
@@ -108,6 +108,7 @@ ModelConfig ModelConfig::parse(const std::string& text) {
   c.anchor_input = kv.count("anchor_input") ? to_bool("anchor_input") : false;  // since 2026-12-15
   c.head_skip = kv.count("head_skip") ? to_bool("head_skip") : false;            // since 2026-12-15
   c.mean_reversion = kv.count("mean_reversion") ? to_double("mean_reversion") : 0.0;  // since 2026-12-15
+  c.velocity_modes = kv.count("velocity_modes") ? to_int("velocity_modes", take("velocity_modes")) : 0;  // since 2026-12-15
   c.velocity_scale = to_double("velocity_scale");
   c.acceleration_scale = to_double("acceleration_scale");
   c.windows = parse_window_mode(take("windows"));
@@ -124,6 +125,8 @@ void ModelConfig::validate() const {
   };
   require(hidden >= 2 && hidden <= 8192, "hidden must be in [2, 8192], got " + std::to_string(hidden));
   require(embed >= 2 && embed <= 8192, "embed must be in [2, 8192], got " + std::to_string(embed));
+  require(velocity_modes >= 0 && velocity_modes <= 136, "velocity-modes must be in [0, 136], got " + std::to_string(velocity_modes));
+  require(!(delta && velocity_modes > 0), "velocity modes are defined for the velocity generator, not the delta baseline");
   require(mean_reversion >= 0 && mean_reversion < 1, "mean-reversion must be in [0, 1), got " + std::to_string(mean_reversion));
   require(!(delta && mean_reversion > 0), "mean reversion is defined for the velocity generator, not the delta baseline");
   require(attention_window >= 0 && attention_window <= 100000,

@@ -52,7 +52,13 @@ struct ModelConfig {
   /// A leaky integrator: a small constant bias in G's velocities then settles at an offset of
   /// bias / k from the reference instead of growing without bound over hundreds of frames
   /// (training windows are 45 frames long, too short for D to see such a bias). Velocity G only.
-  double mean_reversion = 0;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  double mean_reversion = 0;
+  /// Velocity modes (not in the paper; 0 = off): G's head gives K coefficients and the velocity
+  /// is their combination of the K principal directions of real per-frame velocities (measured
+  /// on training windows when the run starts, stored with G). Per-landmark errors then cannot
+  /// pile up in directions real faces never move in, which is how free 136-dim velocities lose
+  /// the face's shape over tens of frames. Velocity G only.
+  int velocity_modes = 0;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
   /// The discriminators see [x, velocity_scale v, acceleration_scale a]: per-frame velocities are
   /// ~100x smaller than positions in the unit square, so unscaled they barely register in D's
   /// first layer (and spectral norm keeps D from growing the weights to compensate). The trainer

@@ -25,6 +25,9 @@ bool uses_anchor(const ModelConfig& c) { return c.anchor_input && !c.delta; }
 /// Width of the per-frame input: [x, v] (delta: [x - x0, x0]), plus x - x0 with the anchor.
 Index frame_inputs(const ModelConfig& c) { return (uses_anchor(c) ? 3 : 2) * kFrameDim; }
 
+/// Output width of a velocity head: 136, or the number of velocity modes.
+Index head_outputs(const ModelConfig& c) { return c.velocity_modes > 0 ? c.velocity_modes : kFrameDim; }
+
 /// x + velocity, pulled back towards x0 by ModelConfig::mean_reversion.
 Var integrate(const ModelConfig& c, Var x, Var velocity, Var x0) {
   Var next = ad::add(x, velocity);
@@ -40,8 +43,9 @@ RnnGenerator::RnnGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       init_(store_, "init", {2 * kFrameDim, 2 * c.hidden, 2 * c.hidden}, rng, {false, 0, nn::Init::TorchDefault, false}),
       lstm_(store_, "lstm", frame_inputs(c) + (c.pair_g ? c.hidden : 0), c.hidden, rng),
-      head_(store_, "head", {c.hidden + frame_inputs(c), c.hidden, c.hidden, kFrameDim}, rng, head_options(c, Real(0.01))) {
+      head_(store_, "head", {c.hidden + frame_inputs(c), c.hidden, c.hidden, head_outputs(c)}, rng, head_options(c, Real(0.01))) {
   start_quiet(head_);
+  if (c.velocity_modes > 0) velocity_basis_ = store_.add("velocity_basis", kFrameDim, c.velocity_modes);
 }
 
 void RnnGenerator::begin(Var x0, Var v0) {
@@ -70,7 +74,7 @@ Var RnnGenerator::step(Var x, Var v) {
   state_ = lstm_.step(ad::concat_cols(input_), state_);
   frame_.insert(frame_.begin(), nn::lstm_hidden(state_));
   Var out = head_(ad::concat_cols(frame_));
-  return config_.delta ? ad::add(x0_, out) : integrate(config_, x, out, x0_);
+  return config_.delta ? ad::add(x0_, out) : integrate(config_, x, velocity_from_head(config_, out), x0_);
 }
 
 void RnnGenerator::keep_state_off_tape() {
@@ -92,9 +96,10 @@ TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
       ln_cross_(store_, "ln_cross", c.embed),
       ln_ff_(store_, "ln_ff", c.embed),
       ff_(store_, "ff", {c.embed, c.hidden, c.embed}, rng, {false, Real(0.2), nn::Init::TorchDefault, false}),
-      head_(store_, "head", {c.embed + (c.head_skip ? frame_inputs(c) : 0), c.hidden, kFrameDim}, rng,
+      head_(store_, "head", {c.embed + (c.head_skip ? frame_inputs(c) : 0), c.hidden, head_outputs(c)}, rng,
             {true, Real(0.2), nn::Init::TorchDefault, false}) {
   start_quiet(head_);
+  if (c.velocity_modes > 0) velocity_basis_ = store_.add("velocity_basis", kFrameDim, c.velocity_modes);
 }
 
 void TransformerGenerator::begin(Var x0, Var) {
@@ -162,9 +167,21 @@ Var TransformerGenerator::step(Var x, Var v) {
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
-  if (!config_.head_skip) return integrate(config_, x, head_(y), x0_);
+  if (!config_.head_skip) return integrate(config_, x, velocity_from_head(config_, head_(y)), x0_);
   frame_.insert(frame_.begin(), y);  // [y, x, s v (, x - x0)], as the RNN head's [h, x, v]
-  return integrate(config_, x, head_(ad::concat_cols(frame_)), x0_);
+  return integrate(config_, x, velocity_from_head(config_, head_(ad::concat_cols(frame_))), x0_);
+}
+
+void Generator::set_velocity_basis(const Mat& basis) {
+  ad::check_shape(velocity_basis_.defined() && basis.rows() == velocity_basis_.rows() && basis.cols() == velocity_basis_.cols(),
+                  "set_velocity_basis", "needs a (136, velocity_modes) basis and a generator with velocity modes");
+  velocity_basis_.value() = basis;
+}
+
+Var Generator::velocity_from_head(const ModelConfig& c, Var out) {
+  if (c.velocity_modes == 0) return out;
+  // A constant copy: the basis is data, not a weight, so it must not receive a gradient.
+  return ad::matmul_nt(out, ad::tape().constant(velocity_basis_.value()));
 }
 
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng) {

@@ -37,6 +37,13 @@ class Generator {
   /// follow with gradients enabled: the burn-in of rollout(). Gradients stop at the boundary.
   virtual void detach_history() = 0;
   virtual ad::ParamStore& params() = 0;
+  /// Sets the velocity modes (ModelConfig::velocity_modes): (136, K), orthonormal columns.
+  void set_velocity_basis(const Mat& basis);
+
+ protected:
+  /// The head's output as a velocity: itself, or its combination of the velocity modes.
+  Var velocity_from_head(const ModelConfig& c, Var out);
+  ad::Parameter velocity_basis_;  // (136, K), a constant of the model: it never gets a gradient
 };
 
 /// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned

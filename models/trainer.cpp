@@ -1,6 +1,7 @@
 #include "models/trainer.hpp"
 
 #include <cmath>
+#include <Eigen/Eigenvalues>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -151,6 +152,23 @@ void estimate_feature_scales(ModelConfig& m, const data::WindowSampler& sampler,
   if (m.velocity_scale == 0) m.velocity_scale = std::max(1.0, std::round(ratio(vel)));
   if (m.acceleration_scale == 0) m.acceleration_scale = std::max(1.0, std::round(ratio(acc)));
 }
+
+/// The velocity modes (ModelConfig::velocity_modes): the leading eigenvectors of the second
+/// moment of real per-frame velocities (136, K), from a few batches of training windows.
+Mat velocity_modes(int modes, const data::WindowSampler& sampler, std::uint64_t seed) {
+  data::Rng rng(seed);
+  Eigen::MatrixXd moment = Eigen::MatrixXd::Zero(kFrameDim, kFrameDim);
+  for (int batch = 0; batch < 8; ++batch)
+    for (const TrackMatrix& w : sampler.sample(32, rng)) {
+      TrackMatrix k = data::kinematics(w);
+      for (Eigen::Index t = 2; t < k.rows(); ++t) {
+        const Eigen::VectorXd v = k.row(t).segment(kFrameDim, kFrameDim).transpose();
+        moment.noalias() += v * v.transpose();
+      }
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(moment);  // eigenvalues ascending
+  return eig.eigenvectors().rightCols(modes).rowwise().reverse().cast<Real>();
+}
 }  // namespace
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks)
@@ -163,6 +181,7 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   model_.validate();
   train_.validate();
   generator_ = make_generator(model_, rng_);
+  if (model_.velocity_modes > 0) generator_->set_velocity_basis(velocity_modes(model_.velocity_modes, sampler_, train.seed + 2));
   discriminators_ = std::make_unique<Discriminators>(model_, rng_);
   adam_g_ = std::make_unique<nn::Adam>(generator_->params(), nn::AdamOptions{train.lr_g, train.beta1, train.beta2, 1e-8});
   adam_d_ = std::make_unique<nn::Adam>(discriminators_->params(), nn::AdamOptions{train.lr_d, train.beta1, train.beta2, 1e-8});

@@ -295,6 +295,39 @@ models::TrainConfig tiny_training() {
 }
 }  // namespace
 
+TEST_CASE("velocity modes: G moves only along the measured directions, which stay fixed", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    c.spectral_norm_d = true;
+    c.velocity_modes = 4;
+    models::Trainer trainer(c, tiny_training(), tiny_tracks());
+    const Mat basis = trainer.generator().params().find("velocity_basis").value();
+    REQUIRE(basis.rows() == 136);
+    REQUIRE(basis.cols() == 4);
+    CHECK((basis.transpose() * basis - Mat::Identity(4, 4)).cwiseAbs().maxCoeff() < 1e-9);  // orthonormal
+    for (int i = 0; i < 5; ++i) REQUIRE(trainer.step().finite());
+    // Training leaves the basis alone: it is data, not a weight.
+    CHECK((trainer.generator().params().find("velocity_basis").value() - basis).cwiseAbs().maxCoeff() == 0.0);
+    // Every generated velocity lies in the span of the basis.
+    std::mt19937_64 data_rng(41);
+    std::vector<Mat> in = frames(2, 2, data_rng);
+    NoGrad ng;
+    models::Rollout r = models::rollout(trainer.generator(), {tape().constant(in[0]), tape().constant(in[1])},
+                                        tape().constant(in[1] - in[0]), 4);
+    const Mat projector = Mat::Identity(136, 136) - basis * basis.transpose();
+    double off_span = 0, on_span = 0;
+    for (int t = 2; t < 6; ++t) {
+      const Mat v = r.positions[t].val() - r.positions[t - 1].val();
+      off_span = std::max(off_span, (v * projector).cwiseAbs().maxCoeff());
+      on_span = std::max(on_span, v.cwiseAbs().maxCoeff());
+    }
+    INFO(models::to_string(variant) << ": largest velocity " << on_span << ", largest part outside the modes " << off_span);
+    CHECK(on_span > 0);
+    CHECK(off_span < 1e-12 + 1e-9 * on_span);
+    tape().clear();
+  }
+}
+
 TEST_CASE("a tiny end-to-end run trains with finite losses and generates the right shape", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     ModelConfig c = tiny(variant);
@@ -389,6 +422,7 @@ TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
   c.d_variant = models::Variant::Rnn;  // a Transformer G judged by LSTM discriminators
   c.mean_reversion = 0.02;
   c.anchor_input = true;
+  c.velocity_modes = 12;
   REQUIRE(ModelConfig::parse(c.to_text()).to_text() == c.to_text());
   REQUIRE(ModelConfig::parse(c.to_text()).discriminator_variant() == models::Variant::Rnn);
   {
