@@ -45,9 +45,12 @@ void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
     // grow 30x over 400 frames; hidden 64 / batch 16 at 2.5x the learning rates reached a face
     // that keeps its size (0.4-1.6x) and moves at the data's speed by 3000 iterations. The
     // anchor input and the burn-in cut the 400-frame drift of both variants (RNN: 20x -> 5x;
-    // Transformer: 2.3x -> 1.16x) without slowing the motion down.
+    // Transformer: 2.3x -> 1.16x) without slowing the motion down; 24 velocity modes keep the
+    // face's shape for 400 frames (without them it degrades within 20-40), at the price of
+    // motion 4x slower than the data's.
     m.hidden = 64;
     m.anchor_input = true;
+    m.velocity_modes = 24;
     t.burn_in = 360;
     m.embed = 64;
     m.embed_d = 32;
@@ -134,7 +137,7 @@ int run_train(int argc, char** argv) {
     ("no-anchor", "turn the anchor input off (the paper's generator)")
     ("no-head-skip", "Transformer G: the head sees the attention output only (before 2026-12-15)")
     ("mean-reversion", "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper)", cxxopts::value<double>())
-    ("velocity-modes", "G's velocity is a combination of the K principal directions of real velocities (0 = free, the paper)", cxxopts::value<int>())
+    ("velocity-modes", "G's velocity is a combination of the K principal directions of real velocities (0 = free, the paper; cpu preset: 24)", cxxopts::value<int>())
     ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
     ("batch", "sequences per step (even)", cxxopts::value<int>())
     ("iters", "total iterations", cxxopts::value<long long>())
