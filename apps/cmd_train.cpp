@@ -231,6 +231,9 @@ int run_train(int argc, char** argv) {
     if (a.count("no-head-skip")) m.head_skip = false;
     if (a.count("mean-reversion")) m.mean_reversion = a["mean-reversion"].as<double>();
     if (a.count("velocity-modes")) m.velocity_modes = a["velocity-modes"].as<int>();
+    // The delta baseline predicts offsets, not velocities: the preset's velocity modes do not
+    // apply to it (asking for them explicitly is refused by ModelConfig::validate).
+    if (m.delta && !a.count("velocity-modes")) m.velocity_modes = 0;
     m.learned_init = !a.count("zero-init");
     m.spectral_norm_d = !a.count("no-spectral-norm-d");
     m.spectral_norm_g = a.count("spectral-norm-g") > 0;
