@@ -5,6 +5,8 @@
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "data/preprocess.hpp"
+#include "media/gif.hpp"
+#include "media/render.hpp"
 #include "models/animator.hpp"
 
 namespace suhmo::cli {
@@ -43,6 +45,8 @@ int run_generate(int argc, char** argv) {
     ("random-velocity", "start with the authors' random initial drift instead of zero velocity")
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
     ("out", "output .npy, float32 [samples, frames+1, 68, 2]", cxxopts::value<std::string>())
+    ("gif", "also draw the samples side by side into this animated .gif (25 fps)", cxxopts::value<std::string>())
+    ("gif-size", "panel size in pixels of --gif", cxxopts::value<int>()->default_value("192"))
     ("h,help", "show this help");
   // clang-format on
   auto a = parse_strict(opts, argc, argv);
@@ -58,6 +62,15 @@ int run_generate(int argc, char** argv) {
   set_threads(a["threads"].as<int>());
   const std::string out = a["out"].as<std::string>();
   if (out.size() < 4 || out.substr(out.size() - 4) != ".npy") throw UsageError("--out must end in .npy, got '" + out + "'");
+  const std::string gif = a.count("gif") ? a["gif"].as<std::string>() : "";
+  const int gif_size = a["gif-size"].as<int>();
+  if (!gif.empty()) {  // checked before generating, so a bad flag costs no time
+    if (gif.size() < 4 || gif.substr(gif.size() - 4) != ".gif") throw UsageError("--gif must end in .gif, got '" + gif + "'");
+    require_range("gif-size", gif_size, 16, 2048);
+#ifndef SUHMO_HAVE_GIFLIB
+    throw UsageError("--gif needs a build with GIF support (SUHMO_WITH_MEDIA=ON and libgif-dev)");
+#endif
+  }
 
   Eigen::RowVectorXd reference = read_pose(a["reference"].as<std::string>(), a["frame"].as<long long>(), "--reference");
   Eigen::RowVectorXd partner;
@@ -78,6 +91,15 @@ int run_generate(int argc, char** argv) {
   for (float v : buffer)
     if (!std::isfinite(v)) throw std::runtime_error("the model produced non-finite coordinates; nothing was written");
   data::write_npy(out, {static_cast<std::size_t>(samples), static_cast<std::size_t>(frames + 1), 68, 2}, buffer.data());
+  if (!gif.empty()) {  // the same drawing as `suhmo render --input OUT --out GIF --size N`
+    media::RenderOptions ro;
+    ro.panel_width = ro.panel_height = gif_size;
+    ro.style.line_width = std::max(1.0, gif_size / 160.0);
+    const media::Renderer r(seqs, ro);
+    media::GifWriter w(gif, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), media::gif_delay_for_fps(25));
+    for (int t = 0; t < r.frames(); ++t) w.add_frame(r.frame(t));
+    w.close();
+  }
 
   // A short summary: does the face keep its size, does it move, do the samples differ?
   const double iod0 = data::inter_ocular_distance(reference);
@@ -95,6 +117,7 @@ int run_generate(int argc, char** argv) {
     for (int j = i + 1; j < samples; ++j, ++pairs)
       spread += (seqs[i] - seqs[j]).rowwise().norm().mean() / std::sqrt(68.0) / iod0;
   std::printf("wrote %s: %d samples x %d frames (%s model)\n", out.c_str(), samples, frames + 1, models::to_string(g.config.variant));
+  if (!gif.empty()) std::printf("wrote %s\n", gif.c_str());
   std::printf("  inter-ocular distance / reference: %.2f .. %.2f\n", iod_min, iod_max);
   std::printf("  mean landmark speed: %.4f IOD per frame\n", speed);
   if (pairs > 0) std::printf("  mean distance between samples: %.3f IOD\n", spread / pairs);

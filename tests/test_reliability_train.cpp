@@ -3,6 +3,7 @@
 // Every run is a tiny model (--hidden 16 --batch 4 --pred-len 8) on 4 synthetic clips.
 #include <catch2/catch.hpp>
 
+#include <fstream>
 #include <random>
 
 #include "nn/checkpoint.hpp"
@@ -186,6 +187,26 @@ TEST_CASE("--keep-every leaves loadable snapshots that generate, and is range-ch
   exec_ok({"generate", "--model", (run / "snapshots" / "00000004").string(), "--reference", reference.string(), "--frames", "5",
            "--samples", "2", "--out", out.string()});
   REQUIRE(fs::exists(out));
+  // generate --gif: model to GIF in one command; a bad name is refused before anything is written.
+  const fs::path gif = run.parent_path() / "g.gif";
+  const std::vector<std::string> with_gif = {"generate", "--model", (run / "snapshots" / "00000004").string(), "--reference",
+                                             reference.string(), "--frames", "5", "--samples", "2", "--out",
+                                             (run.parent_path() / "g2.npy").string(), "--gif"};
+  std::vector<std::string> bad_gif = with_gif;
+  bad_gif.push_back((run.parent_path() / "g.png").string());
+  const Result refused = exec_suhmo(bad_gif);
+  CHECK(refused.code != 0);
+  CHECK(refused.err.find("--gif") != std::string::npos);
+  CHECK_FALSE(fs::exists(run.parent_path() / "g2.npy"));
+#ifdef SUHMO_HAVE_GIFLIB
+  std::vector<std::string> good_gif = with_gif;
+  good_gif.push_back(gif.string());
+  exec_ok(good_gif);
+  std::ifstream in(gif, std::ios::binary);
+  std::string magic(6, '\0');
+  in.read(magic.data(), 6);
+  CHECK(magic == "GIF89a");
+#endif
   std::vector<std::string> bad = train_args(run.parent_path() / "bad", 2);
   bad.insert(bad.end(), {"--keep-every", "-1"});
   const Result r = exec_suhmo(bad);
