@@ -21,6 +21,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 
 set(ROOT ${CMAKE_CURRENT_SOURCE_DIR}/..)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)  # autograd/gemm.cpp and parallel.hpp call the OpenMP runtime (clang: libomp-dev)
 
 set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
@@ -39,7 +40,7 @@ file(GLOB NUMERIC ${ROOT}/autograd/*.cpp ${ROOT}/nn/*.cpp ${ROOT}/models/*.cpp $
 file(GLOB DATA_ALL ${ROOT}/data/*.cpp)
 add_library(fuzz_numeric OBJECT ${NUMERIC} ${DATA_ALL})
 target_compile_definitions(fuzz_numeric PUBLIC SUHMO_REAL=float SUHMO_REAL_NS=real_f32)
-target_link_libraries(fuzz_numeric PRIVATE fuzz_flags)
+target_link_libraries(fuzz_numeric PRIVATE fuzz_flags OpenMP::OpenMP_CXX)
 
 foreach(t npy manifest)
   add_executable(fuzz_${t} fuzz_${t}.cpp $<TARGET_OBJECTS:fuzz_data>)
@@ -49,5 +50,5 @@ endforeach()
 
 add_executable(fuzz_checkpoint fuzz_checkpoint.cpp $<TARGET_OBJECTS:fuzz_numeric>)
 target_compile_definitions(fuzz_checkpoint PRIVATE SUHMO_REAL=float SUHMO_REAL_NS=real_f32)
-target_link_libraries(fuzz_checkpoint PRIVATE fuzz_flags)
+target_link_libraries(fuzz_checkpoint PRIVATE fuzz_flags OpenMP::OpenMP_CXX)
 target_link_options(fuzz_checkpoint PRIVATE -fsanitize=fuzzer)
