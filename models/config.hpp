@@ -34,7 +34,7 @@ struct ModelConfig {
   bool adversarial = true;  ///< false = L2-only baseline (no discriminators trained or used)
   bool spectral_norm_d = true;   ///< spectral norm on the D MLP Linears (authors' code); keeps D from extrapolating
   bool spectral_norm_g = false;  ///< spectral norm on the G head (authors' code); off: it undoes the quiet start
-  bool positional_encoding_d = false;
+  bool positional_encoding_d = false;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
   /// Transformer G: each step attends to the last attention_window steps only (0 = all of
   /// them, as the paper). Bounded, generation costs the same per frame at frame 1000 as at 100;
   /// 64 covers every training window (2 + 5 + 40 frames) without a burn-in.
@@ -58,7 +58,7 @@ struct ModelConfig {
   /// on training windows when the run starts, stored with G). Per-landmark errors then cannot
   /// pile up in directions real faces never move in, which is how free 136-dim velocities lose
   /// the face's shape over tens of frames. Velocity G only.
-  int velocity_modes = 0;  ///< sinusoidal encoding in the Transformer D (code: on, scale 0.02)
+  int velocity_modes = 0;
   /// The discriminators see [x, velocity_scale v, acceleration_scale a]: per-frame velocities are
   /// ~100x smaller than positions in the unit square, so unscaled they barely register in D's
   /// first layer (and spectral norm keeps D from growing the weights to compensate). The trainer
