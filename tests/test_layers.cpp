@@ -107,6 +107,15 @@ TEST_CASE("attention layers pass the gradient check", "[gradcheck][layers]") {
               [&](auto& x) { return att(x[0], nn::pair_swap_sequences(x[0], B), B, true); });
 }
 
+namespace {
+/// Step t of B batch-major sequences of T steps (rows b*T + t of X), as a (B, d) matrix.
+Mat step_of(const Mat& X, Index B, Index T, Index t) {
+  Mat step(B, X.cols());
+  for (Index b = 0; b < B; ++b) step.row(b) = X.row(b * T + t);
+  return step;
+}
+}  // namespace
+
 TEST_CASE("the KV cache gives what full recomputation gives", "[layers]") {
   std::mt19937_64 rng(5);
   const Index B = 4, T = 70, d = 6;  // T beyond the cache's initial capacity: growth is exercised
@@ -121,9 +130,7 @@ TEST_CASE("the KV cache gives what full recomputation gives", "[layers]") {
   double worst = 0;
   for (Index t = 0; t < T; ++t) {
     TapeScope scope;
-    Mat step(B, d);
-    for (Index b = 0; b < B; ++b) step.row(b) = X.row(b * T + t);
-    Var s = tape().constant(step);
+    Var s = tape().constant(step_of(X, B, T, t));
     Mat y = att.decode(s, s, cache).val();
     for (Index b = 0; b < B; ++b) worst = std::max(worst, (y.row(b) - full.row(b * T + t)).cwiseAbs().maxCoeff());
   }
@@ -145,9 +152,7 @@ TEST_CASE("a windowed KV cache attends to exactly the last W steps", "[layers]")
   double worst = 0;
   for (Index t = 0; t < T; ++t) {
     TapeScope scope;
-    Mat step(B, d);
-    for (Index b = 0; b < B; ++b) step.row(b) = X.row(b * T + t);
-    Var s = tape().constant(step);
+    Var s = tape().constant(step_of(X, B, T, t));
     Mat y = att.decode(s, s, cache).val();
     REQUIRE(cache.length() == std::min<Index>(t + 1, W));
     // Reference: the last query attending (unmasked) to the last min(t+1, W) steps, recomputed.
@@ -157,9 +162,7 @@ TEST_CASE("a windowed KV cache attends to exactly the last W steps", "[layers]")
     Mat ref = att(tape().constant(recent), tape().constant(recent), B, true).val();
     for (Index b = 0; b < B; ++b) worst = std::max(worst, (y.row(b) - ref.row(b * n + n - 1)).cwiseAbs().maxCoeff());
     // slot() lists the held steps oldest first: slot(n-1) holds step t's key, slot(0) step t+1-n's.
-    Mat oldest_step(B, d);
-    for (Index b = 0; b < B; ++b) oldest_step.row(b) = X.row(b * T + t + 1 - n);
-    Mat newest_key = att.key(s).val(), oldest_key = att.key(tape().constant(oldest_step)).val();
+    Mat newest_key = att.key(s).val(), oldest_key = att.key(tape().constant(step_of(X, B, T, t + 1 - n))).val();
     for (Index b = 0; b < B; ++b) {
       REQUIRE((cache.keys(b).row(cache.slot(n - 1)) - newest_key.row(b)).cwiseAbs().maxCoeff() < 1e-12);
       REQUIRE((cache.keys(b).row(cache.slot(0)) - oldest_key.row(b)).cwiseAbs().maxCoeff() < 1e-12);
