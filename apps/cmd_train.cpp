@@ -74,13 +74,13 @@ std::string format_duration(double seconds) {
 }
 
 const char* kCsvHeader =
-    "iteration,observed,burn_in,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_grad_norm,d_grad_norm,seconds\n";
+    "iteration,observed,burn_in,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_speed,g_grad_norm,d_grad_norm,seconds\n";
 
 std::string csv_row(const models::StepStats& s, double seconds) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%lld,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
+  std::snprintf(buf, sizeof buf, "%lld,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
                 static_cast<long long>(s.iteration), s.observed, s.burn_in, s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss,
-                s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_grad_norm, s.d_grad_norm, seconds);
+                s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_speed, s.g_grad_norm, s.d_grad_norm, seconds);
   return buf;
 }
 
@@ -148,6 +148,7 @@ int run_train(int argc, char** argv) {
     ("clip", "global gradient-norm clip (0 = off)", cxxopts::value<double>())
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
+    ("speed-match", "weight of the velocity moment-matching term (not in the paper; 0 = off): G's velocity moments along the data's principal directions are pulled to the real batch's", cxxopts::value<double>())
     ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
     ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper; cpu preset: 360)", cxxopts::value<int>())
     ("burn-in-share", "share of the steps with a burn-in (default 0.5)", cxxopts::value<double>())
@@ -199,8 +200,12 @@ int run_train(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
     }
-    for (const char* flag : {"variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor", "no-head-skip", "mean-reversion", "velocity-modes", "batch", "lr-g", "lr-d", "windows", "pred-len",
-                             "max-observed", "burn-in", "burn-in-share"})
+    // Every flag of the run's configuration; only --iters (and how the run is driven) may change.
+    for (const char* flag : {"preset", "variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor",
+                             "no-head-skip", "mean-reversion", "velocity-modes", "batch", "lr-g", "lr-d", "lr-step", "lr-gamma", "clip",
+                             "lambda-l2", "lambda-rec", "speed-match", "warmup", "windows", "windows-per-step", "pred-len",
+                             "max-observed", "burn-in", "burn-in-share", "l2-only", "delta", "one-sample-d", "one-sample-g", "zero-init",
+                             "no-spectral-norm-d", "spectral-norm-g", "same-track-pairs", "no-augment", "centre-frames", "seed"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
     if (a.count("iters")) t.iters = a["iters"].as<long long>();
   } else {
@@ -246,6 +251,7 @@ int run_train(int argc, char** argv) {
     if (a.count("clip")) t.clip = a["clip"].as<double>();
     if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
     if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
+    if (a.count("speed-match")) t.lambda_speed = a["speed-match"].as<double>();
     if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
     if (a.count("burn-in")) t.burn_in = a["burn-in"].as<int>();
     if (a.count("burn-in-share")) t.burn_in_share = a["burn-in-share"].as<double>();

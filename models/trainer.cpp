@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "autograd/ops.hpp"
+#include "losses/velocity_moments.hpp"
 
 SUHMO_BEGIN
 namespace models {
@@ -19,7 +20,7 @@ std::string TrainConfig::to_text() const {
   o.precision(17);
   o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
     << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
-    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nwarmup_iters=" << warmup_iters
+    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nlambda_speed=" << lambda_speed << "\nwarmup_iters=" << warmup_iters
     << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nsame_track_pairs=" << same_track_pairs
     << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
     << "\n";
@@ -63,6 +64,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.clip = num("clip");
   c.lambda_l2 = num("lambda_l2");
   c.lambda_rec = num("lambda_rec");
+  c.lambda_speed = kv.count("lambda_speed") ? num("lambda_speed") : 0;  // written since 2026-12-16
   c.warmup_iters = static_cast<std::int64_t>(integer("warmup_iters", 0, 1e15));
   // Written since 2026-12-15; configurations from before had no burn-in.
   c.burn_in = kv.count("burn_in") ? static_cast<int>(integer("burn_in", 0, 100000)) : 0;
@@ -94,7 +96,7 @@ void TrainConfig::validate() const {
   require(beta1 >= 0 && beta1 < 1 && beta2 >= 0 && beta2 < 1, "Adam betas must be in [0, 1)");
   require(lr_step >= 0 && lr_gamma > 0 && lr_gamma <= 1, "--lr-step must be >= 0 and --lr-gamma in (0, 1]");
   require(clip >= 0, "--clip must be >= 0");
-  require(lambda_l2 >= 0 && lambda_rec >= 0, "--lambda-l2 and --lambda-rec must be >= 0");
+  require(lambda_l2 >= 0 && lambda_rec >= 0 && lambda_speed >= 0, "--lambda-l2, --lambda-rec and --speed-match must be >= 0");
   require(warmup_iters >= 0, "--warmup must be >= 0");
   require(burn_in == 0 || (burn_in >= 2 && burn_in <= 100000), "--burn-in must be 0 (off) or in [2, 100000] frames, got " + std::to_string(burn_in));
   require(burn_in_share >= 0 && burn_in_share <= 1, "--burn-in-share must be in [0, 1]");
@@ -102,7 +104,7 @@ void TrainConfig::validate() const {
 }
 
 bool StepStats::finite() const {
-  for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_grad_norm, d_grad_norm})
+  for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_speed, g_grad_norm, d_grad_norm})
     if (!std::isfinite(v)) return false;
   return true;
 }
@@ -153,21 +155,30 @@ void estimate_feature_scales(ModelConfig& m, const data::WindowSampler& sampler,
   if (m.acceleration_scale == 0) m.acceleration_scale = std::max(1.0, std::round(ratio(acc)));
 }
 
-/// The velocity modes (ModelConfig::velocity_modes): the leading eigenvectors of the second
-/// moment of real per-frame velocities (136, K), from a few batches of training windows.
-Mat velocity_modes(int modes, const data::WindowSampler& sampler, std::uint64_t seed) {
+/// The principal directions of real per-frame velocities: the leading eigenvectors of their
+/// second moment (136, K), from a few batches of training windows, and the second moment along
+/// each (1, K): G's velocity modes (ModelConfig::velocity_modes) and the moment-matching target.
+struct VelocityStatistics {
+  Mat directions;
+  Mat moments;
+};
+VelocityStatistics velocity_statistics(int modes, const data::WindowSampler& sampler, std::uint64_t seed) {
   data::Rng rng(seed);
   Eigen::MatrixXd moment = Eigen::MatrixXd::Zero(kFrameDim, kFrameDim);
+  double count = 0;
   for (int batch = 0; batch < 8; ++batch)
     for (const TrackMatrix& w : sampler.sample(32, rng)) {
       TrackMatrix k = data::kinematics(w);
       for (Eigen::Index t = 2; t < k.rows(); ++t) {
         const Eigen::VectorXd v = k.row(t).segment(kFrameDim, kFrameDim).transpose();
         moment.noalias() += v * v.transpose();
+        count += 1;
       }
     }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(moment);  // eigenvalues ascending
-  return eig.eigenvectors().rightCols(modes).rowwise().reverse().cast<Real>();
+  // The second moment along an eigenvector is its eigenvalue (of the mean, not the sum).
+  return {eig.eigenvectors().rightCols(modes).rowwise().reverse().cast<Real>(),
+          (eig.eigenvalues().tail(modes).reverse().transpose() / count).cast<Real>()};
 }
 }  // namespace
 
@@ -181,7 +192,14 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   model_.validate();
   train_.validate();
   generator_ = make_generator(model_, rng_);
-  if (model_.velocity_modes > 0) generator_->set_velocity_basis(velocity_modes(model_.velocity_modes, sampler_, train.seed + 2));
+  if (model_.velocity_modes > 0)
+    generator_->set_velocity_basis(velocity_statistics(model_.velocity_modes, sampler_, train.seed + 2).directions);
+  // The same directions as G's velocity modes (same windows), or 24 of them without modes.
+  if (train_.lambda_speed > 0) {
+    VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
+    speed_directions_ = std::move(s.directions);
+    speed_moments_ = std::move(s.moments);
+  }
   discriminators_ = std::make_unique<Discriminators>(model_, rng_);
   adam_g_ = std::make_unique<nn::Adam>(generator_->params(), nn::AdamOptions{train.lr_g, train.beta1, train.beta2, 1e-8});
   adam_d_ = std::make_unique<nn::Adam>(discriminators_->params(), nn::AdamOptions{train.lr_d, train.beta1, train.beta2, 1e-8});
@@ -265,7 +283,8 @@ void Trainer::generator_step(StepStats& stats) {
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
   generator_->params().zero_grad();
   Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
-  std::vector<Var> fake_features = sequence_features(fake_sequence(real, r, burn_in));
+  const std::vector<Var> fake_positions = fake_sequence(real, r, burn_in);
+  std::vector<Var> fake_features = sequence_features(fake_positions);
 
   MatMap zero = ad::tape().new_value(1, 1);
   zero.setZero();
@@ -285,6 +304,14 @@ void Trainer::generator_step(StepStats& stats) {
     discriminators_->params().set_requires_grad(true);
     stats.g_adversarial = adv.val()(0, 0);
     loss = ad::add(loss, adv);
+  }
+  if (train_.lambda_speed > 0) {
+    // The graded frames and the frame before them.
+    const auto from = static_cast<std::ptrdiff_t>(fake_positions.size()) - model_.pred_len - 1;
+    Var speed = losses::velocity_moment_matching(losses::stacked_velocities({fake_positions.begin() + from, fake_positions.end()}),
+                                                 speed_directions_, speed_moments_);
+    stats.g_speed = speed.val()(0, 0);
+    loss = ad::add(loss, ad::scale(speed, static_cast<Real>(train_.lambda_speed)));
   }
   if (train_.lambda_rec > 0 && !r.reconstruction.empty()) {
     std::vector<Var> target(observed.begin() + 1, observed.end());

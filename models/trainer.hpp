@@ -28,6 +28,10 @@ struct TrainConfig {
   double clip = 1.0;         ///< global gradient-norm clip for G and D (code: 1.0; 0 = off)
   double lambda_l2 = 1e-2;   ///< paper lambda
   double lambda_rec = 0;     ///< reconstruction L2 on teacher-forced observed frames (code: 1e-3)
+  /// Weight of the velocity moment-matching term (losses/velocity_moments.hpp; not in the paper,
+  /// 0 = off): generated velocities' second moments along the principal directions of real ones
+  /// are pulled to the data's (measured once, from training windows, at the start of the run).
+  double lambda_speed = 0;
   /// The first warmup_iters G steps use the L2 term alone (D trains meanwhile): the generator
   /// first learns plausible average dynamics by regression, then the adversarial loss adds the
   /// motion. A pretraining schedule; 0 = the paper (adversarial from the start).
@@ -55,7 +59,7 @@ struct StepStats {
   int observed = 0;
   int burn_in = 0;  ///< frames G free-ran before its graded frames in the G step
   double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
-  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0;
+  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0, g_speed = 0;
   double g_grad_norm = 0, d_grad_norm = 0;
   bool finite() const;
 };
@@ -94,6 +98,7 @@ class Trainer {
   std::unique_ptr<nn::Adam> adam_g_, adam_d_;
   data::WindowSampler sampler_;
   data::Rng data_rng_;
+  Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
   std::int64_t iteration_ = 0;
 };
 

@@ -1,9 +1,11 @@
 // SUHMo models: gradient checks of both generators and all discriminators on tiny sizes, the
 // pair wiring, an L2 over-fitting run, the tiny end-to-end trainer, and resume == uninterrupted.
+#include <Eigen/QR>
 #include <optional>
 
 #include "data/synth.hpp"
 #include "losses/gan_losses.hpp"
+#include "losses/velocity_moments.hpp"
 #include "models/animator.hpp"
 #include "models/trainer.hpp"
 #include "tests/module_check.hpp"
@@ -401,6 +403,70 @@ TEST_CASE("training with a burn-in stays finite and uses it in about its share o
     INFO(models::to_string(variant) << ": " << with_burn_in << " of 40 G steps had a burn-in");
     CHECK(with_burn_in >= 8);
     CHECK(with_burn_in <= 32);
+  }
+}
+
+TEST_CASE("velocity moment matching: zero on the data's own moments, a bias costs, the gradient checks", "[gradcheck][models]") {
+  std::mt19937_64 rng(17);
+  Mat directions = Eigen::HouseholderQR<Mat>(test::randn(136, 136, rng)).householderQ() * Mat::Identity(136, 5);
+  Mat real = test::randn(30, 136, rng, 0.01);
+  real.rowwise() -= real.colwise().mean();  // no drift: the data's mean velocity is zero
+  const Mat moments = (real * directions).array().square().colwise().mean().matrix();
+  auto loss = [&](const Mat& fake) {
+    Var l = losses::velocity_moment_matching(tape().constant(fake), directions, moments);
+    const double value = l.val()(0, 0);
+    tape().clear();
+    return value;
+  };
+  CHECK(loss(real) < 1e-24);
+  CHECK(loss(-real) < 1e-24);  // the direction of motion is free, as long as it has no bias
+  // A steady drift along the first direction (0.3 of that mode's r.m.s. every frame) costs about
+  // 0.09 / K through the mean, plus what it adds to the second moment.
+  Mat drifting = real;
+  drifting.rowwise() += 0.3 * std::sqrt(moments(0, 0)) * directions.col(0).transpose();
+  const double drift = loss(drifting);
+  INFO("drift " << drift);
+  CHECK(drift > 0.09 / 5);
+  CHECK(drift < 0.2);
+  // Half the speed costs what twice the speed costs, as the term is a squared log ratio (up to
+  // the 1% offset, which makes the slow side a little cheaper).
+  const double slow = loss(real * 0.5), fast = loss(real * 2.0);
+  INFO("half speed " << slow << ", double speed " << fast);
+  CHECK(slow > 0.3);
+  CHECK(fast > 0.3);
+  CHECK(std::abs(slow - fast) < 0.1 * fast);
+  // A still generator (zero velocity) is finite thanks to the offset, and costs the most.
+  const double still = loss(Mat::Zero(30, 136));
+  CHECK(std::isfinite(still));
+  CHECK(still > slow);
+  REQUIRE_GRADCHECK(
+      "velocity_moment_matching",
+      [&](const std::vector<Var>& in) {
+        return losses::velocity_moment_matching(losses::stacked_velocities({in[0], in[1], in[2]}), directions, moments);
+      },
+      {test::randn(4, 136, rng, 0.02), test::randn(4, 136, rng, 0.02), test::randn(4, 136, rng, 0.02)});
+}
+
+TEST_CASE("training with velocity moment matching stays finite and reports the term", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    for (int modes : {0, 4}) {
+      ModelConfig c = tiny(variant);
+      c.spectral_norm_d = true;
+      c.velocity_modes = modes;
+      models::TrainConfig training = tiny_training();
+      training.lambda_speed = 0.1;
+      training.burn_in = 6;
+      models::Trainer trainer(c, training, tiny_tracks());
+      double total = 0;
+      for (int i = 0; i < 10; ++i) {
+        models::StepStats s = trainer.step();
+        REQUIRE(s.finite());
+        CHECK(s.g_speed >= 0.0);
+        total += s.g_speed;
+      }
+      INFO(models::to_string(variant) << ", " << modes << " modes");
+      CHECK(total > 0.0);  // an untrained G starts almost still: far from the data's moments
+    }
   }
 }
 

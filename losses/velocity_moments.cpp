@@ -1,0 +1,32 @@
+#include "losses/velocity_moments.hpp"
+
+SUHMO_BEGIN
+namespace losses {
+
+Var stacked_velocities(const std::vector<Var>& positions) {
+  ad::check_shape(positions.size() >= 2, "stacked_velocities", "needs at least two frames");
+  std::vector<Var> v;
+  v.reserve(positions.size() - 1);
+  for (std::size_t t = 1; t < positions.size(); ++t) v.push_back(ad::sub(positions[t], positions[t - 1]));
+  return ad::concat_rows(v);
+}
+
+Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments) {
+  ad::check_shape(velocities.cols() == directions.rows() && real_moments.rows() == 1 && real_moments.cols() == directions.cols(),
+                  "velocity_moment_matching", "needs velocities (N, D), directions (D, K) and moments (1, K)");
+  ad::check_shape(real_moments.minCoeff() > 0, "velocity_moment_matching", "needs positive real moments");
+  MatMap offset = ad::tape().new_value(1, real_moments.cols());
+  MatMap target = ad::tape().new_value(1, real_moments.cols());
+  offset = real_moments * Real(0.01);
+  target = (real_moments + offset).array().log().matrix();
+  MatMap inverse = ad::tape().new_value(1, real_moments.cols());
+  inverse = real_moments.cwiseInverse();
+  Var c = ad::matmul(velocities, ad::tape().constant(directions));
+  Var moments = ad::mean_over_rows(ad::square(c));
+  Var ratio = ad::sub(ad::log(ad::add(moments, ad::tape().constant(offset))), ad::tape().constant(target));
+  Var bias = ad::mul_rowvec(ad::square(ad::mean_over_rows(c)), ad::tape().constant(inverse));
+  return ad::mean_all(ad::add(ad::square(ratio), bias));
+}
+
+}  // namespace losses
+SUHMO_END

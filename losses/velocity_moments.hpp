@@ -1,0 +1,36 @@
+// Velocity moment matching: an auxiliary generator loss that is NOT in the paper or the authors'
+// code (`suhmo train --speed-match LAMBDA`; see docs/training.md for why and what it measured).
+//
+// A deterministic, autoregressive G trained with an L2 term and Lipschitz discriminators tends to
+// settle on slow, average motion (measured: 0.2-0.3x the data's speed), and a G pushed to move
+// can move with a bias (a steady zoom or pan that adds up over hundreds of frames). This term
+// compares the first and second moments of generated per-frame velocities along fixed directions
+// P (the principal directions of real velocities) with the data's: mean ~0 and second moment r_k.
+//   c = V P            (N, K) coefficients of the velocities V (N, 136) on P (136, K)
+//   m_k = mean_rows c_k^2,   mu_k = mean_rows c_k
+//   L = mean_k [ (log(m_k + e_k) - log(r_k + e_k))^2 + mu_k^2 / r_k ],    e_k = 0.01 r_k
+//   dL/dc_nk = (1/K) [ 2 (log ratio)_k / (m_k + e_k) * 2 c_nk / N + 2 mu_k / (r_k N) ]
+// The log makes the second-moment part scale-free: a mode moving at half its real speed costs as
+// much as one at twice it, whatever its energy; e_k keeps a mode G does not move at all finite.
+// The mean part is in units of the mode's real r.m.s.: a bias of 0.3 r.m.s. costs 0.09.
+// (The data's mean velocity along each direction is taken as zero: real windows have no
+// preferred direction of drift, and their measured mean is within noise of it.)
+#pragma once
+
+#include <vector>
+
+#include "autograd/ops.hpp"
+
+SUHMO_BEGIN
+namespace losses {
+
+using ad::Var;
+
+/// Per-frame velocities x_t - x_{t-1} of a list of positions (B, 136), stacked: (B (T-1), 136).
+Var stacked_velocities(const std::vector<Var>& positions);
+
+/// L above. `directions` (D, K) and `real_moments` (1, K, all > 0) are constants.
+Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments);
+
+}  // namespace losses
+SUHMO_END
