@@ -247,7 +247,14 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   expect_failure(train({"--checkpoint-every", "0"}), 2, {"--checkpoint-every"});
   expect_failure(train({"--variant", "cnn"}), 2, {"variant"});
   expect_failure(train({"--time-budget", "-1"}), 2, {"--time-budget"});
+  expect_failure(train({"--speed-match", "-1"}), 2, {"--speed-match"});
   CHECK(!fs::exists(run));  // nothing was created by a refused command
+  // A resumed run keeps its configuration: a training flag is refused, not silently ignored.
+  for (const char* flag : {"--lambda-l2", "--speed-match", "--clip"}) {
+    std::vector<std::string> a = resume_args(tiny_model(), 4);
+    a.insert(a.end(), {flag, "0.5"});
+    expect_failure(a, 2, {flag, "cannot change on --resume"});
+  }
   expect_failure(generate({"--frames", "0"}), 2, {"--frames must be in"});
   expect_failure(generate({"--samples", "0"}), 2, {"--samples must be in"});
   expect_failure(generate({"--frame", "5"}), 2, {"--frame 5 is outside"});
