@@ -149,6 +149,7 @@ int run_train(int argc, char** argv) {
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
     ("speed-match", "weight of the velocity moment-matching term (not in the paper; 0 = off): G's velocity moments along the data's principal directions are pulled to the real batch's", cxxopts::value<double>())
+    ("ema", "keep an exponential moving average of G's weights with this decay, used by generate/eval (not in the paper; 0 = off)", cxxopts::value<double>())
     ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
     ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper; cpu preset: 360)", cxxopts::value<int>())
     ("burn-in-share", "share of the steps with a burn-in (default 0.5)", cxxopts::value<double>())
@@ -203,7 +204,7 @@ int run_train(int argc, char** argv) {
     // Every flag of the run's configuration; only --iters (and how the run is driven) may change.
     for (const char* flag : {"preset", "variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor",
                              "no-head-skip", "mean-reversion", "velocity-modes", "batch", "lr-g", "lr-d", "lr-step", "lr-gamma", "clip",
-                             "lambda-l2", "lambda-rec", "speed-match", "warmup", "windows", "windows-per-step", "pred-len",
+                             "lambda-l2", "lambda-rec", "speed-match", "ema", "warmup", "windows", "windows-per-step", "pred-len",
                              "max-observed", "burn-in", "burn-in-share", "l2-only", "delta", "one-sample-d", "one-sample-g", "zero-init",
                              "no-spectral-norm-d", "spectral-norm-g", "same-track-pairs", "no-augment", "centre-frames", "seed"})
       if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
@@ -251,6 +252,7 @@ int run_train(int argc, char** argv) {
     if (a.count("clip")) t.clip = a["clip"].as<double>();
     if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
     if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
+    if (a.count("ema")) t.ema_decay = a["ema"].as<double>();
     if (a.count("speed-match")) t.lambda_speed = a["speed-match"].as<double>();
     if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
     if (a.count("burn-in")) t.burn_in = a["burn-in"].as<int>();

@@ -1,5 +1,6 @@
 #include "models/animator.hpp"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "autograd/ops.hpp"
@@ -18,7 +19,11 @@ LoadedGenerator load_generator(const std::string& path) {
   g.config = ModelConfig::parse(c.config);
   nn::Rng rng(0);
   g.generator = make_generator(g.config, rng);
-  nn::restore_store(c.store("generator"), g.generator->params());
+  // A run with a weight average generates with it (TrainConfig::ema_decay).
+  const bool has_average = std::any_of(c.stores.begin(), c.stores.end(),
+                                       [](const nn::StoreSnapshot& s) { return s.name == kAveragedGeneratorStore; });
+  g.averaged = has_average;
+  nn::restore_store(c.store(has_average ? kAveragedGeneratorStore : "generator"), g.generator->params());
   return g;
 }
 

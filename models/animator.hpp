@@ -21,8 +21,10 @@ namespace models {
 struct LoadedGenerator {
   ModelConfig config;
   std::unique_ptr<Generator> generator;
+  bool averaged = false;  ///< the weights are the run's exponential moving average
 };
-/// `path` is a checkpoint file or a run directory holding checkpoint.bin.
+/// `path` is a checkpoint file or a run directory holding checkpoint.bin. When the run kept a
+/// weight average of G (train --ema), that is the generator loaded.
 LoadedGenerator load_generator(const std::string& path);
 
 struct AnimatorOptions {

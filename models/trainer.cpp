@@ -21,7 +21,7 @@ std::string TrainConfig::to_text() const {
   o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
     << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
     << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nlambda_speed=" << lambda_speed << "\nwarmup_iters=" << warmup_iters
-    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nsame_track_pairs=" << same_track_pairs
+    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nema_decay=" << ema_decay << "\nsame_track_pairs=" << same_track_pairs
     << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
     << "\n";
   return o.str();
@@ -69,6 +69,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   // Written since 2026-12-15; configurations from before had no burn-in.
   c.burn_in = kv.count("burn_in") ? static_cast<int>(integer("burn_in", 0, 100000)) : 0;
   c.burn_in_share = kv.count("burn_in_share") ? num("burn_in_share") : 0.5;
+  c.ema_decay = kv.count("ema_decay") ? num("ema_decay") : 0;  // written since 2026-12-16
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
@@ -100,6 +101,7 @@ void TrainConfig::validate() const {
   require(warmup_iters >= 0, "--warmup must be >= 0");
   require(burn_in == 0 || (burn_in >= 2 && burn_in <= 100000), "--burn-in must be 0 (off) or in [2, 100000] frames, got " + std::to_string(burn_in));
   require(burn_in_share >= 0 && burn_in_share <= 1, "--burn-in-share must be in [0, 1]");
+  require(ema_decay >= 0 && ema_decay < 1, "--ema must be in [0, 1) (0 = off)");
   require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
 }
 
@@ -199,6 +201,12 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
     VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
     speed_directions_ = std::move(s.directions);
     speed_moments_ = std::move(s.moments);
+  }
+  if (train_.ema_decay > 0) {
+    nn::Rng unused(0);  // its initial weights are overwritten: rng_ must not move
+    ema_generator_ = make_generator(model_, unused);
+    std::copy(generator_->params().values(), generator_->params().values() + generator_->params().size(),
+              ema_generator_->params().values());
   }
   discriminators_ = std::make_unique<Discriminators>(model_, rng_);
   adam_g_ = std::make_unique<nn::Adam>(generator_->params(), nn::AdamOptions{train.lr_g, train.beta1, train.beta2, 1e-8});
@@ -323,6 +331,12 @@ void Trainer::generator_step(StepStats& stats) {
   stats.g_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(generator_->params(), train_.clip)
                                       : nn::global_grad_norm(generator_->params());
   adam_g_->step();
+  if (ema_generator_) {
+    const auto decay = static_cast<Real>(train_.ema_decay);
+    const Real* w = generator_->params().values();
+    Real* average = ema_generator_->params().values();
+    for (std::size_t i = 0; i < generator_->params().size(); ++i) average[i] = decay * average[i] + (Real(1) - decay) * w[i];
+  }
   stats.g_loss = loss.val()(0, 0);
   ad::tape().clear();
 }
@@ -345,6 +359,7 @@ nn::Checkpoint Trainer::checkpoint() const {
   c.config = model_.to_text();
   c.stores.push_back(nn::snapshot_store("generator", generator_->params(), adam_g_.get()));
   c.stores.push_back(nn::snapshot_store("discriminators", discriminators_->params(), adam_d_.get()));
+  if (ema_generator_) c.stores.push_back(nn::snapshot_store(kAveragedGeneratorStore, ema_generator_->params()));
   c.extra["train_config"] = train_.to_text();
   c.extra["iteration"] = std::to_string(iteration_);
   c.extra["rng"] = rng_text(rng_);
@@ -377,8 +392,10 @@ void Trainer::restore(const nn::Checkpoint& c) {
   // threw (the CLI exits).
   const nn::StoreSnapshot& g = c.store("generator");
   const nn::StoreSnapshot& d = c.store("discriminators");
+  const nn::StoreSnapshot* averaged = ema_generator_ ? &c.store(kAveragedGeneratorStore) : nullptr;
   nn::restore_store(g, generator_->params(), adam_g_.get());
   nn::restore_store(d, discriminators_->params(), adam_d_.get());
+  if (averaged) nn::restore_store(*averaged, ema_generator_->params());
   rng_ = rng;
   data_rng_ = data_rng;
   iteration_ = iteration;

@@ -43,6 +43,10 @@ struct TrainConfig {
   /// continuation exists that far out.
   int burn_in = 0;
   double burn_in_share = 0.5;
+  /// Exponential moving average of G's weights (not in the paper; 0 = off), the GAN practice of
+  /// ProGAN/BigGAN: after every G step, ema = ema_decay ema + (1 - ema_decay) w. The average is
+  /// saved with the checkpoint and is what `generate` and `eval` use; training uses the raw G.
+  double ema_decay = 0;
   bool same_track_pairs = false;
   bool augment = true;
   bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation
@@ -73,6 +77,8 @@ class Trainer {
   const ModelConfig& model_config() const { return model_; }
   const TrainConfig& train_config() const { return train_; }
   Generator& generator() { return *generator_; }
+  /// The weight average (TrainConfig::ema_decay), or the raw G when there is none.
+  Generator& averaged_generator() { return ema_generator_ ? *ema_generator_ : *generator_; }
   Discriminators& discriminators() { return *discriminators_; }
 
   nn::Checkpoint checkpoint() const;
@@ -93,7 +99,7 @@ class Trainer {
   ModelConfig model_;
   TrainConfig train_;
   nn::Rng rng_;
-  std::unique_ptr<Generator> generator_;
+  std::unique_ptr<Generator> generator_, ema_generator_;
   std::unique_ptr<Discriminators> discriminators_;
   std::unique_ptr<nn::Adam> adam_g_, adam_d_;
   data::WindowSampler sampler_;
@@ -104,6 +110,8 @@ class Trainer {
 
 /// Model kind written into checkpoints.
 inline constexpr const char* kCheckpointKind = "suhmo-gan";
+/// The checkpoint store of G's weight average (TrainConfig::ema_decay), when the run keeps one.
+inline constexpr const char* kAveragedGeneratorStore = "generator_ema";
 
 }  // namespace models
 SUHMO_END

@@ -1,12 +1,14 @@
 // SUHMo models: gradient checks of both generators and all discriminators on tiny sizes, the
 // pair wiring, an L2 over-fitting run, the tiny end-to-end trainer, and resume == uninterrupted.
 #include <Eigen/QR>
+#include <filesystem>
 #include <optional>
 
 #include "data/synth.hpp"
 #include "losses/gan_losses.hpp"
 #include "losses/velocity_moments.hpp"
 #include "models/animator.hpp"
+#include "nn/checkpoint.hpp"
 #include "models/trainer.hpp"
 #include "tests/module_check.hpp"
 
@@ -468,6 +470,47 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
       CHECK(total > 0.0);  // an untrained G starts almost still: far from the data's moments
     }
   }
+}
+
+TEST_CASE("the weight average of G follows its recurrence, is checkpointed and is what generation loads", "[models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  models::TrainConfig training = tiny_training();
+  training.ema_decay = 0.75;
+  models::Trainer trainer(c, training, tiny_tracks());
+  models::Trainer plain(c, tiny_training(), tiny_tracks());
+  auto weights = [](models::Generator& g) {
+    return Eigen::Map<const Eigen::Matrix<Real, Eigen::Dynamic, 1>>(g.params().values(), static_cast<Index>(g.params().size())).eval();
+  };
+  Eigen::Matrix<Real, Eigen::Dynamic, 1> expected = weights(trainer.generator());
+  CHECK((weights(trainer.averaged_generator()) - expected).cwiseAbs().maxCoeff() == 0);
+  for (int i = 0; i < 4; ++i) {
+    REQUIRE(trainer.step().finite());
+    expected = Real(0.75) * expected + Real(0.25) * weights(trainer.generator());
+    plain.step();
+  }
+  CHECK((weights(trainer.averaged_generator()) - expected).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK((weights(trainer.averaged_generator()) - weights(trainer.generator())).cwiseAbs().maxCoeff() > 0);
+  // The average does not change training: the raw G is the one without an average.
+  CHECK((weights(trainer.generator()) - weights(plain.generator())).cwiseAbs().maxCoeff() == 0);
+
+  const std::string file = (std::filesystem::temp_directory_path() / "suhmo_ema_test.bin").string();
+  nn::save_checkpoint(file, trainer.checkpoint());
+  models::LoadedGenerator loaded = models::load_generator(file);
+  CHECK(loaded.averaged);
+  CHECK((weights(*loaded.generator) - weights(trainer.averaged_generator())).cwiseAbs().maxCoeff() == 0);
+  nn::save_checkpoint(file, plain.checkpoint());
+  CHECK_FALSE(models::load_generator(file).averaged);
+
+  // Resume: the average continues exactly.
+  nn::save_checkpoint(file, trainer.checkpoint());
+  models::Trainer resumed(c, training, tiny_tracks());
+  resumed.restore(nn::load_checkpoint(file));
+  for (int i = 0; i < 2; ++i) {
+    trainer.step();
+    resumed.step();
+  }
+  CHECK((weights(resumed.averaged_generator()) - weights(trainer.averaged_generator())).cwiseAbs().maxCoeff() == 0);
+  std::filesystem::remove(file);
 }
 
 TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
