@@ -47,7 +47,8 @@ void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
     // anchor input and the burn-in cut the 400-frame drift of both variants (RNN: 20x -> 5x;
     // Transformer: 2.3x -> 1.16x) without slowing the motion down; 24 velocity modes keep the
     // face's shape for 400 frames (without them it degrades within 20-40), at the price of
-    // motion 4x slower than the data's.
+    // motion 4x slower than the data's. Velocity moment matching (weight 3) brings the speed back
+    // to the data's, and mean reversion 0.01 stops the slow zoom it otherwise brings (2026-12-16).
     m.hidden = 64;
     m.anchor_input = true;
     m.velocity_modes = 24;
@@ -58,6 +59,9 @@ void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
     t.lr_g = 5e-4;
     t.lr_d = 2e-4;
     t.iters = 6000;
+    t.lambda_speed = 3;
+    m.mean_reversion = 0.01;
+    t.keep_every = 1000;
   } else {
     throw UsageError("--preset must be 'cpu' or 'paper', got '" + preset + "'");
   }
@@ -170,8 +174,9 @@ int run_train(int argc, char** argv) {
     ("seed", "random seed", cxxopts::value<unsigned long long>()->default_value("1"))
     ("threads", "OpenMP threads (0 = OMP_NUM_THREADS or all cores)", cxxopts::value<int>()->default_value("0"))
     ("checkpoint-every", "iterations between checkpoints", cxxopts::value<long long>()->default_value("200"))
-    ("keep-every", "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER (a run directory each, for generate/eval; 0 = none)",
-     cxxopts::value<long long>()->default_value("0"))
+    ("keep-every", "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER (a run directory each, for generate/eval "
+                   "and scripts/select_snapshot.py; 0 = none; cpu preset: 1000; on --resume it may change)",
+     cxxopts::value<long long>())
     ("time-budget", "stop (with a checkpoint) after this many seconds of training", cxxopts::value<double>()->default_value("0"))
     ("quiet", "no progress lines")
     ("h,help", "show this help");
@@ -216,6 +221,9 @@ int run_train(int argc, char** argv) {
     try {
       m.variant = models::parse_variant(a["variant"].as<std::string>());
       if (a.count("d-variant")) m.d_variant = models::parse_variant(a["d-variant"].as<std::string>());
+      // cpu preset: LSTM sequence discriminators for both variants (measured, docs/training.md:
+      // with Transformer discriminators the Transformer G settles on slow motion).
+      else if (a["preset"].as<std::string>() == "cpu") m.d_variant = models::Variant::Rnn;
       if (a.count("windows")) m.windows = models::parse_window_mode(a["windows"].as<std::string>());
     } catch (const std::invalid_argument& e) {
       throw UsageError(e.what());
@@ -240,6 +248,7 @@ int run_train(int argc, char** argv) {
     // The delta baseline predicts offsets, not velocities: the preset's velocity modes do not
     // apply to it (asking for them explicitly is refused by ModelConfig::validate).
     if (m.delta && !a.count("velocity-modes")) m.velocity_modes = 0;
+    if (m.delta && !a.count("mean-reversion")) m.mean_reversion = 0;  // likewise
     m.learned_init = !a.count("zero-init");
     m.spectral_norm_d = !a.count("no-spectral-norm-d");
     m.spectral_norm_g = a.count("spectral-norm-g") > 0;
@@ -254,6 +263,9 @@ int run_train(int argc, char** argv) {
     if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
     if (a.count("ema")) t.ema_decay = a["ema"].as<double>();
     if (a.count("speed-match")) t.lambda_speed = a["speed-match"].as<double>();
+    // The L2-only baseline is trained by the L2 term alone: the preset's moment matching would
+    // make it another model (asked for explicitly, it is kept).
+    if (!m.adversarial && !a.count("speed-match")) t.lambda_speed = 0;
     if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
     if (a.count("burn-in")) t.burn_in = a["burn-in"].as<int>();
     if (a.count("burn-in-share")) t.burn_in_share = a["burn-in-share"].as<double>();
@@ -270,8 +282,11 @@ int run_train(int argc, char** argv) {
   }
   const long long every = a["checkpoint-every"].as<long long>();
   require_range<long long>("checkpoint-every", every, 1, 1000000000);
-  const long long keep_every = a["keep-every"].as<long long>();
-  require_range<long long>("keep-every", keep_every, 0, 1000000000);
+  if (a.count("keep-every")) {
+    t.keep_every = a["keep-every"].as<long long>();
+    require_range<long long>("keep-every", static_cast<long long>(t.keep_every), 0, 1000000000);
+  }
+  const long long keep_every = t.keep_every;
   const double budget = a["time-budget"].as<double>();
   if (budget < 0) throw UsageError("--time-budget must be >= 0");
 

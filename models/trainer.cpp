@@ -21,7 +21,7 @@ std::string TrainConfig::to_text() const {
   o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
     << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
     << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nlambda_speed=" << lambda_speed << "\nwarmup_iters=" << warmup_iters
-    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nema_decay=" << ema_decay << "\nsame_track_pairs=" << same_track_pairs
+    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nema_decay=" << ema_decay << "\nkeep_every=" << keep_every << "\nsame_track_pairs=" << same_track_pairs
     << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
     << "\n";
   return o.str();
@@ -70,6 +70,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
   c.burn_in = kv.count("burn_in") ? static_cast<int>(integer("burn_in", 0, 100000)) : 0;
   c.burn_in_share = kv.count("burn_in_share") ? num("burn_in_share") : 0.5;
   c.ema_decay = kv.count("ema_decay") ? num("ema_decay") : 0;  // written since 2026-12-16
+  c.keep_every = kv.count("keep_every") ? static_cast<std::int64_t>(integer("keep_every", 0, 1e9)) : 0;  // likewise
   c.same_track_pairs = num("same_track_pairs") != 0;
   c.augment = num("augment") != 0;
   c.centre_frames = num("centre_frames") != 0;
@@ -102,6 +103,7 @@ void TrainConfig::validate() const {
   require(burn_in == 0 || (burn_in >= 2 && burn_in <= 100000), "--burn-in must be 0 (off) or in [2, 100000] frames, got " + std::to_string(burn_in));
   require(burn_in_share >= 0 && burn_in_share <= 1, "--burn-in-share must be in [0, 1]");
   require(ema_decay >= 0 && ema_decay < 1, "--ema must be in [0, 1) (0 = off)");
+  require(keep_every >= 0 && keep_every <= 1000000000, "--keep-every must be in [0, 1000000000]");
   require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
 }
 

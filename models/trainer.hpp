@@ -47,6 +47,9 @@ struct TrainConfig {
   /// ProGAN/BigGAN: after every G step, ema = ema_decay ema + (1 - ema_decay) w. The average is
   /// saved with the checkpoint and is what `generate` and `eval` use; training uses the raw G.
   double ema_decay = 0;
+  /// Iterations between kept snapshots (RUNDIR/snapshots/ITER; 0 = none). GAN quality swings
+  /// between checkpoints, so a run keeps snapshots to select from (scripts/select_snapshot.py).
+  std::int64_t keep_every = 0;
   bool same_track_pairs = false;
   bool augment = true;
   bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation

@@ -14,6 +14,8 @@
 #                   even tell static from real motion): about 5 minutes. The numbers are a smoke
 #                   test of the pipeline, not a reproduction.
 #   --report-only   rewrite docs/results.md from the JSON files already in --runs.
+#   --no-select     score every run's last checkpoint (default: the snapshot selected on train
+#                   references by scripts/select_snapshot.py, when the run kept snapshots)
 #   --fresh         delete --runs first (otherwise finished runs, i.e. those with an eval JSON,
 #                   are kept and the rest are retrained from scratch).
 #
@@ -33,6 +35,7 @@ BIN="${SUHMO_BIN:-$REPO/build/suhmo}"
 DATA="../shared/data/landmarks"
 REPORT_ONLY=0
 FRESH=0
+SELECT=1
 die() { echo "reproduce.sh: error: $*" >&2; exit 2; }
 need_value() { [[ $# -ge 2 && -n "$2" ]] || die "$1 needs a value"; }
 while [[ $# -gt 0 ]]; do
@@ -46,6 +49,7 @@ while [[ $# -gt 0 ]]; do
     --data) need_value "$@"; DATA="$2"; shift 2 ;;
     --report-only) REPORT_ONLY=1; shift ;;
     --fresh) FRESH=1; shift ;;
+    --no-select) SELECT=0; shift ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -92,10 +96,25 @@ run_one() {  # name flags seed
       --time-budget "$BUDGET" > "$dir/train.log" 2>&1; then
     echo "[$name seed $seed] training FAILED (see $dir/train.log)"; tail -3 "$dir/train.log"; return 0
   fi
+  # GAN quality swings between checkpoints: the model scored is the run's snapshot (cpu preset:
+  # every 1000 iterations) that best keeps a face and moves like the data on TRAIN references
+  # (scripts/select_snapshot.py; the test split is never looked at), or the last checkpoint
+  # when the run has no snapshots (quick mode) or --no-select is given.
+  grep -o 'time budget reached at iteration [0-9]*\|done: [0-9]* iterations' "$dir/train.log" | head -1 | grep -o '[0-9][0-9]*' \
+    | head -1 > "$dir/reached.txt" || rm -f "$dir/reached.txt"
+  local model="$dir"
+  if [[ $SELECT -eq 1 && -d "$dir/snapshots" ]]; then
+    if /usr/bin/python3 "$REPO/scripts/select_snapshot.py" "$dir" --data "$DATA" --binary "$BIN" --copy-to "$dir/selected" \
+        > "$dir/select.log" 2>&1; then
+      model="$dir/selected"
+    else
+      echo "[$name seed $seed] snapshot selection failed (see $dir/select.log); scoring the last checkpoint"
+    fi
+  fi
   local anchors=()
   # Anchors depend only on the data and the seed: the quick mode computes them once.
   if [[ $QUICK -eq 1 && ! ( "$name" == rnn && "$seed" == 1 ) ]]; then anchors=(--no-anchors); fi
-  if ! "$BIN" eval --model "$dir" --data "$DATA" --split test "${EVAL_FLAGS[@]}" "${anchors[@]}" --seed "$seed" \
+  if ! "$BIN" eval --model "$model" --data "$DATA" --split test "${EVAL_FLAGS[@]}" "${anchors[@]}" --seed "$seed" \
       --threads 1 --json "$dir/eval.json.tmp" > "$dir/eval.log" 2>&1; then
     echo "[$name seed $seed] evaluation FAILED (see $dir/eval.log)"; tail -3 "$dir/eval.log"; return 0
   fi
@@ -123,6 +142,7 @@ if [[ $REPORT_ONLY -eq 0 ]]; then
     echo "seeds=$SEEDS"
     echo "jobs=$JOBS"
     echo "eval_flags=${EVAL_FLAGS[*]}"
+    echo "select=$SELECT"
     echo "wall_minutes=$(( (SECONDS - START) / 60 ))"
   } > "$RUNS/settings.txt"
 fi
@@ -147,7 +167,10 @@ results = {}  # name -> list of eval JSONs (one per seed)
 for name, _, _ in configs:
     for path in sorted(glob.glob(os.path.join(runs, name, "seed*", "eval.json"))):
         with open(path) as f:
-            results.setdefault(name, []).append(json.load(f))
+            j = json.load(f)
+        reached = os.path.join(os.path.dirname(path), "reached.txt")  # iterations trained (written by run_one)
+        j["reached"] = int(open(reached).read()) if os.path.exists(reached) else j["source"]["iteration"]
+        results.setdefault(name, []).append(j)
 
 def horizon(j, frames):
     for h in j["horizons"]:
@@ -215,8 +238,13 @@ P(f"- Data: `{os.environ['DATA']}` (real 68-point landmark tracks; train split f
   "PCA bases, test split, unseen identities, for scoring). One dataset: the paper's CONFER and VoxCeleb2 columns are "
   "replaced by this one.")
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "
-  f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` (hidden 128, batch 32), seeds 1..{settings.get('seeds')}. "
-  f"Total wall time {settings.get('wall_minutes')} min.")
+  f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` (hidden 64, batch 16, lr 5e-4 / 2e-4, anchor input, burn-in 360, 24 velocity modes, "
+  f"velocity moment matching 3, mean reversion 0.01, LSTM sequence discriminators, a snapshot every 1000 iterations; "
+  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {settings.get('wall_minutes')} min.")
+if settings.get("select", "0") == "1":
+    P("- Model selection: each run is scored with the snapshot that best keeps a face and moves like the data on 6 "
+      "TRAIN references (`scripts/select_snapshot.py`: IOD within 0.7-1.4x, speed within 0.5-2x; the test split is not "
+      "looked at). Runs without snapshots (and all runs in quick mode) are scored with their last checkpoint.")
 P(f"- Evaluation: `suhmo eval {settings.get('eval_flags')}`: one reference frame per real test window (81 frames at "
   "stride 20), a transformed copy of the reference as partner, metrics over the last 40 generated frames against the "
   "real frames at the same positions of the same windows (as many real as generated 40-frame sequences), diversity "
@@ -231,13 +259,15 @@ P("- Cells are mean ± standard deviation over seeds (n-1); a single number mean
 P("")
 
 # Iterations reached in the budget
-P("Training iterations reached within the budget (mean over seeds):")
+P("Training iterations reached within the budget, and the iteration of the checkpoint scored (the snapshot selected "
+  "on train references, or the last checkpoint), mean over seeds:")
 P("")
-P("| configuration | `suhmo train` flags | seeds | iterations |")
-P("|---|---|---|---|")
+P("| configuration | `suhmo train` flags | seeds | iterations trained | iteration scored |")
+P("|---|---|---|---|---|")
 for name, fl, lab in configs:
-    st = stats(values(name, lambda j: j["source"]["iteration"]))
-    P(f"| {lab} | `{fl}` | {len(results.get(name, []))} | {fmt(st, 0)} |")
+    st = stats(values(name, lambda j: j["reached"]))
+    sc = stats(values(name, lambda j: j["source"]["iteration"]))
+    P(f"| {lab} | `{fl}` | {len(results.get(name, []))} | {fmt(st, 0)} | {fmt(sc, 0)} |")
 P("")
 
 NI = "not implemented"
@@ -399,9 +429,9 @@ for name in ("rnn", "transformer"):
 P("")
 P("## Caveats that apply to every number above")
 P("")
-its = [st[0] for st in (stats(values(n, lambda j: j["source"]["iteration"])) for n, _, _ in configs) if st]
+its = [st[0] for st in (stats(values(n, lambda j: j["reached"])) for n, _, _ in configs) if st]
 it_range = f"{min(its):.0f}-{max(its):.0f}" if its else "n/a"
-P(f"- Budget: {settings.get('budget')} s on one thread gave {it_range} iterations at batch 32 (see the iterations "
+P(f"- Budget: {settings.get('budget')} s on one thread gave {it_range} iterations at batch 16 (see the iterations "
   "table), against the paper's ~60-90k iterations at batch 120 on a GPU. These are early-training models; a method "
   "that needs long training to shine (an adversarial one more than L2-only) is disadvantaged. A fixed time budget "
   "also gives cheaper methods more iterations (L2-only trains no discriminator).")
