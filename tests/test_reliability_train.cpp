@@ -6,6 +6,8 @@
 #include <fstream>
 #include <random>
 
+#include "models/config.hpp"
+#include "models/trainer.hpp"
 #include "nn/checkpoint.hpp"
 #include "test_reliability_util.hpp"
 
@@ -212,4 +214,46 @@ TEST_CASE("--keep-every leaves loadable snapshots that generate, and is range-ch
   const Result r = exec_suhmo(bad);
   CHECK(r.code != 0);
   CHECK(r.err.find("--keep-every") != std::string::npos);
+}
+
+TEST_CASE("the cpu preset's training configuration, what the baselines drop from it, and --keep-every on resume",
+          "[reliability]") {
+  const fs::path dir = temp_dir("preset");
+  auto configuration = [&](const std::string& name, std::vector<std::string> extra) {
+    const fs::path run = dir / name;
+    std::vector<std::string> args{"train", "--data", tiny_data(), "--out", run.string(), "--hidden", "8", "--batch", "4",
+                                  "--pred-len", "6", "--iters", "1", "--threads", "1", "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    exec_ok(args);
+    const nn::Checkpoint c = nn::load_checkpoint((run / "checkpoint.bin").string());
+    return std::make_pair(models::ModelConfig::parse(c.config), models::TrainConfig::parse(c.extra.at("train_config")));
+  };
+  const auto [gan, gan_training] = configuration("gan", {});
+  CHECK(gan_training.lambda_speed == 3.0);
+  CHECK(gan.mean_reversion == 0.01);
+  CHECK(gan.velocity_modes == 24);
+  CHECK(gan_training.keep_every == 1000);
+  CHECK(gan_training.ema_decay == 0.0);
+  CHECK(gan.discriminator_variant() == models::Variant::Rnn);
+  const auto [transformer, transformer_training] = configuration("transformer", {"--variant", "transformer"});
+  CHECK(transformer.discriminator_variant() == models::Variant::Rnn);  // LSTM discriminators in the cpu preset
+  const auto [paper_d, paper_d_training] = configuration("transformer_d", {"--variant", "transformer", "--d-variant", "transformer"});
+  CHECK(paper_d.discriminator_variant() == models::Variant::Transformer);
+  const auto [l2, l2_training] = configuration("l2only", {"--l2-only"});
+  CHECK(l2_training.lambda_speed == 0.0);  // L2-only means the L2 term alone
+  const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--l2-only", "--speed-match", "2"});
+  CHECK(l2_asked_training.lambda_speed == 2.0);
+  const auto [delta, delta_training] = configuration("delta", {"--delta"});
+  CHECK(delta.mean_reversion == 0.0);
+  CHECK(delta.velocity_modes == 0);
+  CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
+
+  // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.
+  const fs::path run = dir / "resumed";
+  std::vector<std::string> args = train_args(run, 2, 1);
+  args.insert(args.end(), {"--keep-every", "2"});
+  exec_ok(args);
+  exec_ok(resume_args(run, 4));
+  CHECK(checkpoint_iteration(run / "snapshots" / "00000002") == 2);
+  CHECK(checkpoint_iteration(run / "snapshots" / "00000004") == 4);
 }
