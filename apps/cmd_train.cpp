@@ -152,7 +152,7 @@ int run_train(int argc, char** argv) {
     ("clip", "global gradient-norm clip (0 = off)", cxxopts::value<double>())
     ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
     ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
-    ("speed-match", "weight of the velocity moment-matching term (not in the paper; 0 = off): G's velocity moments along the data's principal directions are pulled to the real batch's", cxxopts::value<double>())
+    ("speed-match", "weight of the velocity moment-matching term (not in the paper; 0 = off): the mean and second moment of G's velocities along the data's principal directions are pulled to the data's; cpu preset: 3", cxxopts::value<double>())
     ("ema", "keep an exponential moving average of G's weights with this decay, used by generate/eval (not in the paper; 0 = off)", cxxopts::value<double>())
     ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
     ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper; cpu preset: 360)", cxxopts::value<int>())

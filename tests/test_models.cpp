@@ -3,6 +3,7 @@
 #include <Eigen/QR>
 #include <filesystem>
 #include <optional>
+#include <unistd.h>
 
 #include "data/synth.hpp"
 #include "losses/gan_losses.hpp"
@@ -493,7 +494,7 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
   // The average does not change training: the raw G is the one without an average.
   CHECK((weights(trainer.generator()) - weights(plain.generator())).cwiseAbs().maxCoeff() == 0);
 
-  const std::string file = (std::filesystem::temp_directory_path() / "suhmo_ema_test.bin").string();
+  const std::string file = (std::filesystem::temp_directory_path() / ("suhmo_ema_" + std::to_string(::getpid()) + ".bin")).string();
   nn::save_checkpoint(file, trainer.checkpoint());
   models::LoadedGenerator loaded = models::load_generator(file);
   CHECK(loaded.averaged);
