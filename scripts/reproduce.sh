@@ -136,6 +136,13 @@ if [[ $REPORT_ONLY -eq 0 ]]; then
   done
   wait
   echo "reproduce: all runs finished in $(( (SECONDS - START) / 60 )) min"
+  # Finished runs are kept between sittings, so the total wall time is the sum over sittings.
+  PREVIOUS=0
+  if [[ -f "$RUNS/settings.txt" ]]; then
+    PREVIOUS=$(sed -n 's/^wall_minutes_total=//p' "$RUNS/settings.txt")
+    [[ -n "$PREVIOUS" ]] || PREVIOUS=$(sed -n 's/^wall_minutes=//p' "$RUNS/settings.txt")
+    [[ -n "$PREVIOUS" ]] || PREVIOUS=0
+  fi
   {
     echo "quick=$QUICK"
     echo "budget=$BUDGET"
@@ -144,7 +151,9 @@ if [[ $REPORT_ONLY -eq 0 ]]; then
     echo "eval_flags=${EVAL_FLAGS[*]}"
     echo "select=$SELECT"
     echo "wall_minutes=$(( (SECONDS - START) / 60 ))"
-  } > "$RUNS/settings.txt"
+    echo "wall_minutes_total=$(( PREVIOUS + (SECONDS - START) / 60 ))"
+  } > "$RUNS/settings.txt.new"
+  mv "$RUNS/settings.txt.new" "$RUNS/settings.txt"
 fi
 [[ -f "$RUNS/settings.txt" ]] || die "$RUNS/settings.txt missing: run the reproduction first"
 
@@ -240,7 +249,8 @@ P(f"- Data: `{os.environ['DATA']}` (real 68-point landmark tracks; train split f
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "
   f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` (hidden 64, batch 16, lr 5e-4 / 2e-4, anchor input, burn-in 360, 24 velocity modes, "
   f"velocity moment matching 3, mean reversion 0.01, LSTM sequence discriminators, a snapshot every 1000 iterations; "
-  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {settings.get('wall_minutes')} min.")
+  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {settings.get('wall_minutes_total', settings.get('wall_minutes'))} min"
+  f"{'' if settings.get('wall_minutes_total', settings.get('wall_minutes')) == settings.get('wall_minutes') else ' over several sittings (finished runs are kept), the last one ' + settings.get('wall_minutes') + ' min'}.")
 if settings.get("select", "0") == "1":
     P("- Model selection: each run is scored with the snapshot that best keeps a face and moves like the data on 6 "
       "TRAIN references (`scripts/select_snapshot.py`: IOD within 0.7-1.4x, speed within 0.5-2x; the test split is not "
@@ -320,6 +330,23 @@ P("One-sample D: the joint pair discriminator is replaced by a second marginal o
 P("")
 
 # Anchors
+P("## Per seed")
+P("")
+P("FMD_40 @40 of every run, and the iteration of the checkpoint scored, so the spread behind each mean ± std is visible:")
+P("")
+n_seeds = max((len(js) for js in results.values()), default=0)
+P("| configuration | " + " | ".join(f"seed {i + 1}" for i in range(n_seeds)) + " |")
+P("|---|" + "---|" * n_seeds)
+for name, _, _ in configs:
+    row = []
+    for j in results.get(name, []):
+        try:
+            row.append(f"{horizon(j, 40)['scores']['FMD_40']:.2f} (it. {j['source']['iteration']})")
+        except (KeyError, TypeError):
+            row.append("n/a")
+    row += [""] * (n_seeds - len(row))
+    P(f"| {label[name]} | " + " | ".join(row) + " |")
+P("")
 P("## Anchors")
 P("")
 P("A metric value means little alone. **Protocol anchors** are scored exactly like a model (same real test windows, "
