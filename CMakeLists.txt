@@ -23,6 +23,9 @@ find_package(cxxopts REQUIRED)
 
 add_library(suhmo_build_flags INTERFACE)
 target_compile_options(suhmo_build_flags INTERFACE -Wall -Wextra -Wno-unused-parameter)
+# Nothing reads errno after a math call; without it std::sqrt in a loop (Adam) can vectorise.
+# IEEE results are unchanged (sqrt stays correctly rounded).
+target_compile_options(suhmo_build_flags INTERFACE -fno-math-errno)
 if(SUHMO_NATIVE)
   target_compile_options(suhmo_build_flags INTERFACE -march=native)
 endif()

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "apps/command.hpp"
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 #include "bench/hooks.hpp"
 #include "bench/peer_gan.hpp"
@@ -170,10 +171,12 @@ std::string cpu_model() {
 
 // ---- the peer's iteration ------------------------------------------------------------------------
 void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double peak, const std::string& windows_file,
-                     bool quiet) {
+                     bool reuse_packed, bool quiet) {
   bench::PeerConfig cfg;
   cfg.hidden = H;
   cfg.batch = B;
+  cfg.reuse_packed_weights = reuse_packed;
+  js.num("reuse_packed_weights", reuse_packed ? 1 : 0);
   bench::PeerGAN gan(cfg);
   if (!windows_file.empty()) gan.preset_windows(read_windows(windows_file));
   std::vector<double> warm_ms;
@@ -219,6 +222,11 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
   js.num("peak_gflops", peak);
   js.num("peak_share", peak > 0 ? gflops / peak : NAN);
   js.num("peak_rss_mb", peak_rss_mb());
+  // Where the memory is: the tape's arena (every intermediate of a step), the packed weights.
+  js.num("tape_reserved_mb", static_cast<double>(ad::tape().arena().bytes_reserved()) / (1 << 20));
+  js.num("params_mb", static_cast<double>(4 * (gan.g_params().size() + gan.d_params().size()) * sizeof(Real)) / (1 << 20));
+  js.num("packed_operands", static_cast<double>(ad::packed_operand_count()));
+  js.num("packed_operands_mb", static_cast<double>(ad::packed_operand_bytes()) / (1 << 20));
   js.num("heap_allocs_per_iter", blocks0 >= 0 ? static_cast<double>(blocks1 - blocks0) / iters : NAN);
   js.num("foreign_cpu_s", foreign);
   js.num("self_cpu_s", self);
@@ -335,6 +343,8 @@ int run_bench(int argc, char** argv) {
       ("variant", "rnn|transformer (--model suhmo, --generate)", cxxopts::value<std::string>()->default_value("rnn"))
       ("model", "peer (the PyTorch peer's model) | suhmo (the SUHMo trainer's step)", cxxopts::value<std::string>()->default_value("peer"))
       ("windows", "file of 'start tau' lines: the windows to use, in draw order (bench/torch_windows.py)", cxxopts::value<std::string>()->default_value(""))
+      ("reuse-packed", "each step packs a weight once for all its products (ad::ConstantOperandScope); false: per product",
+       cxxopts::value<bool>()->default_value("true"))
       ("peak", "measure the fp32 peak (FMA kernel, Eigen sgemm) first", cxxopts::value<bool>()->default_value("true"))
       ("peak-gflops", "use this fp32 peak instead of measuring it", cxxopts::value<double>()->default_value("0"))
       ("precision", "also compare float32 with float64 on one iteration (suhmo_bench only)", cxxopts::value<bool>()->default_value("false"))
@@ -379,7 +389,7 @@ int run_bench(int argc, char** argv) {
     if (model == "peer") {
       if (variant != models::Variant::Rnn) throw UsageError("the peer's model is the RNN one: --variant transformer needs --model suhmo");
       js.str("model", "peer");
-      bench_peer_step(js, H, B, warmup, iters, peak, a["windows"].as<std::string>(), quiet);
+      bench_peer_step(js, H, B, warmup, iters, peak, a["windows"].as<std::string>(), a["reuse-packed"].as<bool>(), quiet);
     } else if (model == "suhmo") {
       bench_suhmo_step(js, H, B, variant, warmup, iters, quiet);
     } else {

@@ -4,9 +4,14 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cstdint>
 #include <cstdlib>
+#include <memory>
 #include <new>
 #include <stdexcept>
+#include <vector>
+
+#include "autograd/parallel.hpp"
 
 SUHMO_BEGIN
 namespace ad {
@@ -83,6 +88,197 @@ void serial(const GemmOperand& A, const GemmOperand& B, Index m0, Index m1, Inde
     kernel<C, C>(m, n, k, a, A.stride, b, B.stride, cc, ldc, alpha);
 }
 
+// ---- Reused packed operands (ConstantOperandScope) ----
+//
+// Eigen computes a row-major C = op(A) op(B) as the column-major C^T = op(B)^T op(A)^T, so its
+// "lhs", the operand it packs into mr-row panels, is our B (a weight in x W^T and in dY W), and
+// its "rhs" is our A. The code below runs Eigen's blocked loop itself, with the lhs blocks taken
+// from a packed copy that outlives the call.
+
+namespace ei = Eigen::internal;
+using Traits = ei::gebp_traits<Real, Real>;
+template <int Order>
+using ConstMapper = ei::const_blas_data_mapper<Real, Index, Order>;
+using ResMapper = ei::blas_data_mapper<Real, Index, Eigen::ColMajor, Eigen::Unaligned, 1>;
+
+/// One right operand in packed form: blocks of mc rows (of op(B)^T, i.e. columns of C) by kc of depth.
+struct PackedOperand {
+  const Real* data;
+  Index rows, cols, stride;
+  bool transposed;
+  Index n = 0, k = 0, mc = 0, kc = 0;
+  std::vector<std::size_t> offsets;  // start of block (b, d) at offsets[b * depth_blocks() + d]
+  Real* packed = nullptr;
+  std::size_t capacity = 0;
+  int uses = 0;        // in the current scope
+  bool ready = false;  // `packed` holds this scope's values
+  std::int64_t last_scope = 0;
+
+  PackedOperand(const GemmOperand& b) : data(b.data), rows(b.rows), cols(b.cols), stride(b.stride), transposed(b.transposed) {}
+  ~PackedOperand() { std::free(packed); }
+  PackedOperand(const PackedOperand&) = delete;
+  PackedOperand& operator=(const PackedOperand&) = delete;
+  bool is(const GemmOperand& b) const {
+    return data == b.data && rows == b.rows && cols == b.cols && stride == b.stride && transposed == b.transposed;
+  }
+  Index row_blocks() const { return (n + mc - 1) / mc; }
+  Index depth_blocks() const { return (k + kc - 1) / kc; }
+  const Real* block(Index b, Index d) const { return packed + offsets[static_cast<std::size_t>(b * depth_blocks() + d)]; }
+};
+
+struct ConstantOperands {
+  std::vector<std::span<const Real>> ranges;
+  std::vector<std::unique_ptr<PackedOperand>> entries;
+  std::int64_t scope = 0;  // serial number of the outermost scope, open or last closed
+  int depth = 0;
+
+  bool covers(const Real* p, std::size_t size) const {
+    for (const std::span<const Real>& r : ranges)
+      if (p < r.data() + r.size() && r.data() < p + size) return true;
+    return false;
+  }
+};
+
+ConstantOperands& constant_operands() {
+  thread_local ConstantOperands c;
+  return c;
+}
+
+/// Products with more rows than this amortise their own packing (its cost relative to the
+/// arithmetic falls as 1/m), so they neither use nor create a kept copy: it would cost memory
+/// for a gain of a few percent at most.
+constexpr Index kThinProductRows = 256;
+
+/// The packed operand to use for op(B), or null for the ordinary path: outside any scope, for
+/// memory not declared constant, for products with many rows, and on an operand's first use in
+/// a scope (a weight used once gains nothing from a kept copy, so it costs no memory).
+PackedOperand* reusable_operand(const GemmOperand& b, Index m) {
+  ConstantOperands& c = constant_operands();
+  if (c.depth == 0 || m > kThinProductRows) return nullptr;
+  const std::size_t extent = static_cast<std::size_t>((b.rows - 1) * b.stride + b.cols);
+  if (!c.covers(b.data, extent)) return nullptr;
+  PackedOperand* entry = nullptr;
+  for (const std::unique_ptr<PackedOperand>& e : c.entries)
+    if (e->is(b)) entry = e.get();
+  if (entry == nullptr) entry = c.entries.emplace_back(std::make_unique<PackedOperand>(b)).get();
+  entry->last_scope = c.scope;
+  return ++entry->uses >= 2 || entry->ready ? entry : nullptr;
+}
+
+template <int LhsOrder>
+void pack_block(const PackedOperand& p, Index b, Index d, Real* dst) {
+  const Index i2 = b * p.mc, k2 = d * p.kc;
+  const Index mc = std::min(p.mc, p.n - i2), kc = std::min(p.kc, p.k - k2);
+  ei::gemm_pack_lhs<Real, Index, ConstMapper<LhsOrder>, Traits::mr, Traits::LhsProgress, typename Traits::LhsPacket4Packing, LhsOrder>
+      pack;
+  pack(dst, ConstMapper<LhsOrder>(p.data, p.stride).getSubMapper(i2, k2), kc, mc);
+}
+
+/// Chooses the blocking, lays the blocks out (each 64-byte aligned: the kernel's panel loads are
+/// aligned) and packs them, in parallel over blocks when `threads` > 1.
+template <int LhsOrder>
+void pack_operand(PackedOperand& p, Index m, Index n, Index k, int threads) {
+  Index kc = k, mc = n, nc = m;
+  ei::computeProductBlockingSizes<Real, Real>(kc, mc, nc, Index(1));
+  // Enough row blocks that the whole team can split them later (this call may be a small one on
+  // one thread, the next a large one), in whole mr-row panels.
+  const Index team = std::max(1, omp_get_max_threads());
+  const Index share = ((n + team - 1) / team + Traits::mr - 1) / Traits::mr * Traits::mr;
+  p.n = n;
+  p.k = k;
+  p.kc = kc;
+  p.mc = std::max<Index>(1, std::min(mc, share));
+  const Index blocks = p.row_blocks() * p.depth_blocks();
+  constexpr std::size_t kAlign = 64 / sizeof(Real);
+  p.offsets.resize(static_cast<std::size_t>(blocks));
+  std::size_t total = 0;
+  for (Index b = 0; b < p.row_blocks(); ++b)
+    for (Index d = 0; d < p.depth_blocks(); ++d) {
+      p.offsets[static_cast<std::size_t>(b * p.depth_blocks() + d)] = total;
+      const std::size_t size = static_cast<std::size_t>(std::min(p.mc, n - b * p.mc) * std::min(p.kc, k - d * p.kc));
+      total += (size + kAlign - 1) / kAlign * kAlign;
+    }
+  if (total > p.capacity) {
+    std::free(p.packed);
+    p.packed = static_cast<Real*>(std::aligned_alloc(64, total * sizeof(Real)));
+    if (p.packed == nullptr) throw std::bad_alloc();
+    p.capacity = total;
+  }
+  parallel_for(blocks, threads > 1, [&](Index i) {
+    const Index b = i / p.depth_blocks(), d = i % p.depth_blocks();
+    pack_block<LhsOrder>(p, b, d, p.packed + p.offsets[static_cast<std::size_t>(i)]);
+  });
+  p.ready = true;
+}
+
+/// C^T[rows of blocks b0..b1, columns j0..j1] += alpha * packed op(B)^T * op(A)^T, on the calling thread.
+template <int RhsOrder>
+void packed_share(const PackedOperand& p, const GemmOperand& A, Index b0, Index b1, Index j0, Index j1, Real* c, Index ldc,
+                  Real alpha) {
+  if (b0 >= b1 || j0 >= j1) return;
+  Index kc = p.kc, mc = p.mc, nc = j1 - j0;
+  ei::computeProductBlockingSizes<Real, Real>(kc, mc, nc, Index(1));
+  nc = std::max<Index>(Traits::nr, std::min(nc, j1 - j0));
+  PackBuffers& pb = pack_buffers();
+  Real* block_b = PackBuffers::grow(pb.b, pb.b_size, static_cast<std::size_t>(p.kc * nc));
+  const ConstMapper<RhsOrder> rhs(A.data, A.stride);
+  const ResMapper res(c, ldc);
+  ei::gemm_pack_rhs<Real, Index, ConstMapper<RhsOrder>, Traits::nr, RhsOrder> pack_rhs;
+  ei::gebp_kernel<Real, Real, Index, ResMapper, Traits::mr, Traits::nr, false, false> gebp;
+  for (Index d = 0; d < p.depth_blocks(); ++d) {
+    const Index k2 = d * p.kc, actual_kc = std::min(p.kc, p.k - k2);
+    for (Index j2 = j0; j2 < j1; j2 += nc) {
+      const Index actual_nc = std::min(j2 + nc, j1) - j2;
+      pack_rhs(block_b, rhs.getSubMapper(k2, j2), actual_kc, actual_nc);
+      for (Index b = b0; b < b1; ++b) {
+        const Index i2 = b * p.mc, actual_mc = std::min(p.mc, p.n - i2);
+        gebp(res.getSubMapper(i2, j2), p.block(b, d), block_b, actual_mc, actual_kc, actual_nc, alpha);
+      }
+    }
+  }
+}
+
+/// C (m,n) += alpha op(A) op(B) with op(B) from its packed copy (packed now if it is not yet).
+void packed_product(PackedOperand& p, const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, Real alpha, int threads) {
+  const Index m = A.op_rows(), n = B.op_cols(), k = A.op_cols();
+  if (!p.ready) {
+    if (B.transposed)
+      pack_operand<Eigen::RowMajor>(p, m, n, k, threads);
+    else
+      pack_operand<Eigen::ColMajor>(p, m, n, k, threads);
+  }
+  auto share = [&](Index b0, Index b1, Index j0, Index j1) {
+    if (A.transposed)
+      packed_share<Eigen::RowMajor>(p, A, b0, b1, j0, j1, c, ldc, alpha);
+    else
+      packed_share<Eigen::ColMajor>(p, A, b0, b1, j0, j1, c, ldc, alpha);
+  };
+  if (threads <= 1) {
+    share(0, p.row_blocks(), 0, m);
+    return;
+  }
+  // As in the unpacked path, split the larger output dimension: C's columns by whole row blocks
+  // of the packed operand, or C's rows in multiples of 16.
+  const bool split_n = n >= m && p.row_blocks() > 1;
+  const Index extent = split_n ? p.row_blocks() : m;
+  const int parts = static_cast<int>(std::min<Index>(threads, split_n ? extent : std::max<Index>(1, extent / 16)));
+  if (parts <= 1) {  // no one-thread team: libgomp allocates one per region (autograd/parallel.hpp)
+    share(0, p.row_blocks(), 0, m);
+    return;
+  }
+#pragma omp parallel num_threads(parts)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    if (split_n) {
+      share(extent * t / nt, extent * (t + 1) / nt, 0, m);
+    } else {
+      const Index per = (extent / nt + 15) / 16 * 16;
+      const Index lo = std::min<Index>(extent, t * per), hi = t + 1 == nt ? extent : std::min<Index>(extent, lo + per);
+      share(0, p.row_blocks(), lo, hi);
+    }
+  }
+}
+
 }  // namespace
 
 void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool accumulate, Real alpha) {
@@ -92,7 +288,13 @@ void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool a
     for (Index i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, Real(0));
   if (m == 0 || n == 0 || k == 0) return;
   const double flops = 2.0 * static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
-  const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  const bool nested = omp_in_parallel();
+  const int threads = nested ? 1 : omp_get_max_threads();
+  // Inside a parallel region two threads could race to pack the same operand: no reuse there.
+  if (PackedOperand* packed = nested ? nullptr : reusable_operand(B, m)) {
+    packed_product(*packed, A, B, c, ldc, alpha, flops < kGemmParallelFlops ? 1 : threads);
+    return;
+  }
   if (threads <= 1 || flops < kGemmParallelFlops) {
     serial(A, B, 0, m, 0, n, c, ldc, alpha);
     return;
@@ -112,6 +314,38 @@ void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool a
     else
       serial(A, B, lo, hi, 0, n, c, ldc, alpha);
   }
+}
+
+ConstantOperandScope::ConstantOperandScope(std::initializer_list<std::span<const Real>> constant_memory) {
+  ConstantOperands& c = constant_operands();
+  if (c.depth++ == 0) ++c.scope;
+  ranges_added_ = constant_memory.size();
+  c.ranges.insert(c.ranges.end(), constant_memory.begin(), constant_memory.end());
+}
+
+ConstantOperandScope::~ConstantOperandScope() {
+  ConstantOperands& c = constant_operands();
+  c.ranges.resize(c.ranges.size() - ranges_added_);
+  if (--c.depth > 0) return;
+  // The promise ends here: every packed copy is stale from now on.
+  std::erase_if(c.entries, [&](const std::unique_ptr<PackedOperand>& e) { return c.scope - e->last_scope >= kPackedOperandLifetime; });
+  for (const std::unique_ptr<PackedOperand>& e : c.entries) {
+    e->ready = false;
+    e->uses = 0;
+  }
+}
+
+bool declared_constant(const Real* data, std::size_t size) { return constant_operands().covers(data, size); }
+
+std::size_t packed_operand_count() {
+  const auto& e = constant_operands().entries;
+  return static_cast<std::size_t>(std::count_if(e.begin(), e.end(), [](const auto& p) { return p->capacity > 0; }));
+}
+
+std::size_t packed_operand_bytes() {
+  std::size_t bytes = 0;
+  for (const auto& p : constant_operands().entries) bytes += p->capacity * sizeof(Real);
+  return bytes;
 }
 
 }  // namespace ad

@@ -12,6 +12,9 @@
 // single-threaded product to rounding.
 #pragma once
 
+#include <initializer_list>
+#include <span>
+
 #include "autograd/real.hpp"
 
 SUHMO_BEGIN
@@ -42,6 +45,42 @@ void gemm(const GemmOperand& a, const GemmOperand& b, M&& c, bool accumulate, Re
 
 /// Products below this many flops (2 m n k) run on one thread.
 inline constexpr double kGemmParallelFlops = 6.0e6;
+
+/// Within this scope the calling thread promises that the memory it names does not change (a
+/// training step's weights between its forward pass and its optimiser step). A product whose right
+/// operand lies in that memory, with at most 256 rows (a thin product, where packing costs about
+/// as much as the arithmetic), and whose operand is used a second time in the scope then keeps
+/// the operand in Eigen's packed panel format and reuses it: the G's 40 recurrent steps pack each
+/// weight once instead of 40 times, forward and backward. Packing is a pure copy, so results are
+/// those of the unpacked product (same kernel; the sums over k split at the same block edges when
+/// the blocking agrees, and otherwise differ by rounding only).
+///
+/// The promise is checked where it can be: nn::Adam::step throws when a scope covers its store.
+/// Writing to the memory by other means inside the scope gives stale products. Scopes nest; the
+/// packed copies are kept (not freed) between scopes, so steady-state steps allocate nothing, and
+/// a copy unused for kPackedOperandLifetime scopes is released.
+class ConstantOperandScope {
+ public:
+  explicit ConstantOperandScope(std::initializer_list<std::span<const Real>> constant_memory);
+  ~ConstantOperandScope();
+  ConstantOperandScope(const ConstantOperandScope&) = delete;
+  ConstantOperandScope& operator=(const ConstantOperandScope&) = delete;
+
+ private:
+  std::size_t ranges_added_;
+};
+
+/// Outermost scopes a packed copy survives unused. Long, because some operands are thin only now
+/// and then (a discriminator's input weight on a short window): releasing and re-creating their
+/// copies would allocate in steady state.
+inline constexpr long kPackedOperandLifetime = 256;
+
+/// True when an open ConstantOperandScope of this thread covers any of [data, data + size).
+bool declared_constant(const Real* data, std::size_t size);
+
+/// Packed copies this thread holds between scopes, and their size in bytes (tests, benchmarks).
+std::size_t packed_operand_count();
+std::size_t packed_operand_bytes();
 
 }  // namespace ad
 SUHMO_END

@@ -3,6 +3,7 @@
 // gradient clipping and checkpoints are single loops over memory.
 #pragma once
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,8 @@ class ParamStore {
   Real* adam_m() { return m_.data(); }
   Real* adam_v() { return v_.data(); }
   const Real* values() const { return value_.data(); }
+  /// All values, e.g. to declare them constant for a step (ad::ConstantOperandScope).
+  std::span<const Real> value_span() const { return {value_.data(), value_.size()}; }
   const Real* grads() const { return grad_.data(); }
   const Real* adam_m() const { return m_.data(); }
   const Real* adam_v() const { return v_.data(); }

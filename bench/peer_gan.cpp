@@ -1,5 +1,8 @@
 #include "bench/peer_gan.hpp"
 
+#include <optional>
+
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 
 SUHMO_BEGIN
@@ -7,6 +10,14 @@ namespace bench {
 
 namespace {
 nn::MLPOptions leaky02() { return {false, Real(0.2), nn::Init::TorchDefault, false}; }
+
+// Parameters only, in order, without the store's alignment padding (which differs between the
+// float32 and float64 builds: every parameter starts on a 64-byte boundary).
+std::vector<double> flatten(const ad::ParamStore& s, const Real* array) {
+  std::vector<double> out;
+  for (const ad::ParamInfo& p : s.params()) out.insert(out.end(), array + p.offset, array + p.offset + p.rows * p.cols);
+  return out;
+}
 }  // namespace
 
 double iteration_gemm_flops(const PeerConfig& c, const IterWindows& w) {
@@ -18,6 +29,7 @@ double iteration_gemm_flops(const PeerConfig& c, const IterWindows& w) {
   // A sequence D over tau steps: projection, recurrence, head.
   auto seq_proj = [&](double tau) { return mm(tau * B, 4 * H, F); };
   auto seq_rec = [&](double tau) { return mm(tau * B, 4 * H, H); };
+  // The forward recurrence of a zero initial state skips step 0 (nn::lstm_sequence): tau - 1 products.
   const double head = mm(B, H, H) + mm(B, 1, H);
   const double frame_l1 = mm(T * B, H, F), frame_rest = mm(T * B, H, H) + mm(T * B, 1, H);
   double f = 0;
@@ -27,7 +39,7 @@ double iteration_gemm_flops(const PeerConfig& c, const IterWindows& w) {
   for (int pass = 0; pass < 2; ++pass) {
     for (const Window& win : w.d) {
       const double tau = static_cast<double>(win.tau);
-      f += seq_proj(tau) + seq_rec(tau) + head;                    // forward
+      f += seq_proj(tau) + seq_rec(tau - 1) + head;                // forward
       f += seq_proj(tau);                                          // dW_ih
       f += seq_rec(tau) + mm((tau - 1) * B, H, 4 * H);             // dW_hh, dh (steps 1..)
       f += 2 * head;                                               // head dW + dX
@@ -39,7 +51,7 @@ double iteration_gemm_flops(const PeerConfig& c, const IterWindows& w) {
   f += T * g_fwd;
   for (const Window& win : w.g) {
     const double tau = static_cast<double>(win.tau);
-    f += seq_proj(tau) + seq_rec(tau) + head;
+    f += seq_proj(tau) + seq_rec(tau - 1) + head;
     f += seq_proj(tau) + mm((tau - 1) * B, H, 4 * H) + head;  // dX of projection, dh, head dX
   }
   f += frame_l1 + frame_rest;
@@ -157,19 +169,24 @@ double PeerGAN::d_step(Window wj, Window wm) {
   tp.clear();
   d_store_.set_requires_grad(true);
   d_store_.zero_grad();
-  Var fake;
+  Var loss;
   {
-    ad::NoGrad no_grad;
-    fake = generate();
+    std::optional<ad::ConstantOperandScope> constant_weights;
+    if (config_.reuse_packed_weights) constant_weights.emplace({g_store_.value_span(), d_store_.value_span()});
+    Var fake;
+    {
+      ad::NoGrad no_grad;
+      fake = generate();
+    }
+    Var real = tp.external(real_.data(), nullptr, real_.rows(), real_.cols());
+    Scores sr = score(kinematics(real), wj, wm);
+    Scores sf = score(kinematics(fake), wj, wm);
+    loss = ad::add(ad::add(ad::add(ad::hinge_real(sr.joint), ad::hinge_fake(sf.joint)),
+                           ad::add(ad::hinge_real(sr.marginal), ad::hinge_fake(sf.marginal))),
+                   ad::add(ad::hinge_real(sr.frame), ad::hinge_fake(sf.frame)));
+    tp.backward(loss);
   }
-  Var real = tp.external(real_.data(), nullptr, real_.rows(), real_.cols());
-  Scores sr = score(kinematics(real), wj, wm);
-  Scores sf = score(kinematics(fake), wj, wm);
-  Var loss = ad::add(ad::add(ad::add(ad::hinge_real(sr.joint), ad::hinge_fake(sf.joint)),
-                             ad::add(ad::hinge_real(sr.marginal), ad::hinge_fake(sf.marginal))),
-                     ad::add(ad::hinge_real(sr.frame), ad::hinge_fake(sf.frame)));
-  tp.backward(loss);
-  if (capture_gradients) d_grad.assign(d_store_.grads(), d_store_.grads() + d_store_.size());
+  if (capture_gradients) d_grad = flatten(d_store_, d_store_.grads());
   adam_d_.step();
   const double value = loss.val()(0, 0);
   tp.clear();
@@ -181,13 +198,18 @@ double PeerGAN::g_step(Window wj, Window wm) {
   tp.clear();
   d_store_.set_requires_grad(false);  // D frozen: gradients flow through it, not into it
   g_store_.zero_grad();
-  Var fake = generate();
-  Scores sf = score(kinematics(fake), wj, wm);
-  Var adv = ad::neg(ad::add(ad::add(ad::mean_all(sf.joint), ad::mean_all(sf.marginal)), ad::mean_all(sf.frame)));
-  Var real = tp.external(real_.data(), nullptr, real_.rows(), real_.cols());
-  Var loss = ad::add(adv, ad::scale(ad::mse(fake, real), Real(1e-2)));
-  tp.backward(loss);
-  if (capture_gradients) g_grad.assign(g_store_.grads(), g_store_.grads() + g_store_.size());
+  Var loss;
+  {
+    std::optional<ad::ConstantOperandScope> constant_weights;
+    if (config_.reuse_packed_weights) constant_weights.emplace({g_store_.value_span(), d_store_.value_span()});
+    Var fake = generate();
+    Scores sf = score(kinematics(fake), wj, wm);
+    Var adv = ad::neg(ad::add(ad::add(ad::mean_all(sf.joint), ad::mean_all(sf.marginal)), ad::mean_all(sf.frame)));
+    Var real = tp.external(real_.data(), nullptr, real_.rows(), real_.cols());
+    loss = ad::add(adv, ad::scale(ad::mse(fake, real), Real(1e-2)));
+    tp.backward(loss);
+  }
+  if (capture_gradients) g_grad = flatten(g_store_, g_store_.grads());
   adam_g_.step();
   const double value = loss.val()(0, 0);
   tp.clear();
@@ -217,10 +239,12 @@ bench_hooks::OneIteration one_iteration(int hidden, int batch, std::uint64_t see
   PeerGAN gan(c);
   auto load = [](ad::ParamStore& s, const std::vector<double>* w) {
     if (w == nullptr) return;
-    ad::check_shape(w->size() == s.size(), "one_iteration", "weight count differs");
-    for (std::size_t i = 0; i < s.size(); ++i) s.values()[i] = static_cast<Real>((*w)[i]);
+    ad::check_shape(w->size() == flatten(s, s.values()).size(), "one_iteration", "weight count differs");
+    std::size_t i = 0;
+    for (const ad::ParamInfo& p : s.params())
+      for (Index j = 0; j < p.rows * p.cols; ++j) s.values()[p.offset + static_cast<std::size_t>(j)] = static_cast<Real>((*w)[i++]);
   };
-  auto save = [](const ad::ParamStore& s) { return std::vector<double>(s.values(), s.values() + s.size()); };
+  auto save = [](const ad::ParamStore& s) { return flatten(s, s.values()); };
   load(gan.g_params(), g_init);
   load(gan.d_params(), d_init);
   bench_hooks::OneIteration r;

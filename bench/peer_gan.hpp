@@ -34,6 +34,9 @@ struct PeerConfig {
   Index batch = 32;
   Index frames = 40;  // T
   std::uint64_t seed = 0;
+  /// Each step declares its weights constant (ad::ConstantOperandScope), so a weight used by
+  /// several products is packed once per step. Off: every product packs its operands.
+  bool reuse_packed_weights = true;
 };
 
 struct Window {

@@ -69,13 +69,14 @@ P = [json.loads(l) for l in open(f'{out}/torch.jsonl')]
 busy = []
 def disturbed(r):
     return r['foreign_cpu_s'] > max(0.3, 0.05 * r.get('wall_s', 0) * 2)
-print('| H | B | suhmo ms | torch ms | ratio | suhmo GFLOP/s | % peak | RSS suhmo / torch MB | allocs/iter | foreign CPU s (suhmo / torch) |')
-print('|---|---|---|---|---|---|---|---|---|---|')
+print('| H | B | suhmo ms | torch ms | ratio | suhmo GFLOP/s | % peak | RSS suhmo / torch MB | suhmo tape / packed weights MB | allocs/iter | foreign CPU s (suhmo / torch) |')
+print('|---|---|---|---|---|---|---|---|---|---|---|')
 for s, p in zip(S, P):
     for r, who in ((s, 'suhmo'), (p, 'torch')):
         if disturbed(r): busy.append(f"{who} H={r['H']} B={r['B']} foreign {r['foreign_cpu_s']} s")
     print(f"| {s['H']:.0f} | {s['B']:.0f} | {s['median_ms']:.1f} | {p['median_ms']:.1f} | {s['median_ms'] / p['median_ms']:.3f} | "
           f"{s['gemm_gflops']:.1f} | {100 * s['peak_share']:.1f} | {s['peak_rss_mb']:.0f} / {p['peak_rss_mb']:.0f} | "
+          f"{s.get('tape_reserved_mb', float('nan')):.0f} / {s.get('packed_operands_mb', float('nan')):.0f} | "
           f"{s['heap_allocs_per_iter']:.1f} | {s['foreign_cpu_s']:.2f} / {p['foreign_cpu_s']:.2f} |")
 try:
     G = [json.loads(l) for l in open(f'{out}/generate.jsonl')]

@@ -3,9 +3,11 @@
 #include <cmath>
 #include <Eigen/Eigenvalues>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 #include "losses/velocity_moments.hpp"
 
@@ -196,13 +198,15 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   model_.validate();
   train_.validate();
   generator_ = make_generator(model_, rng_);
-  if (model_.velocity_modes > 0)
-    generator_->set_velocity_basis(velocity_statistics(model_.velocity_modes, sampler_, train.seed + 2).directions);
-  // The same directions as G's velocity modes (same windows), or 24 of them without modes.
-  if (train_.lambda_speed > 0) {
+  // G's velocity modes and the moment-matching term use the same directions (same windows), or
+  // 24 of them without modes; measured once.
+  if (model_.velocity_modes > 0 || train_.lambda_speed > 0) {
     VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
-    speed_directions_ = std::move(s.directions);
-    speed_moments_ = std::move(s.moments);
+    if (model_.velocity_modes > 0) generator_->set_velocity_basis(s.directions);
+    if (train_.lambda_speed > 0) {
+      speed_directions_ = std::move(s.directions);
+      speed_moments_ = std::move(s.moments);
+    }
   }
   if (train_.ema_decay > 0) {
     nn::Rng unused(0);  // its initial weights are overwritten: rng_ must not move
@@ -249,8 +253,16 @@ std::vector<Var> Trainer::fake_sequence(const RealBatch& real, const Rollout& r,
   return std::vector<Var>(r.positions.end() - static_cast<std::ptrdiff_t>(length), r.positions.end());
 }
 
+std::optional<ad::ConstantOperandScope> Trainer::weights_constant_until_update() const {
+  // A step's products reuse each weight's packed form (G's 40 steps pack a weight once, not 40
+  // times); the scope must end before the optimiser writes the weights.
+  return std::optional<ad::ConstantOperandScope>(std::in_place,
+                                                 {generator_->params().value_span(), discriminators_->params().value_span()});
+}
+
 double Trainer::discriminator_step(StepStats& stats) {
   ad::tape().clear();
+  std::optional<ad::ConstantOperandScope> constant_weights = weights_constant_until_update();
   RealBatch real = draw_batch();
   const int k = real.observed;
   const int burn_in = draw_burn_in();
@@ -273,6 +285,7 @@ double Trainer::discriminator_step(StepStats& stats) {
   stats.d_marginal = hinge(sr.marginal, sf.marginal);
   stats.d_joint = hinge(sr.joint, sf.joint);
   ad::tape().backward(loss);
+  constant_weights.reset();
   stats.d_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(discriminators_->params(), train_.clip)
                                       : nn::global_grad_norm(discriminators_->params());
   adam_d_->step();
@@ -283,6 +296,7 @@ double Trainer::discriminator_step(StepStats& stats) {
 
 void Trainer::generator_step(StepStats& stats) {
   ad::tape().clear();
+  std::optional<ad::ConstantOperandScope> constant_weights = weights_constant_until_update();
   RealBatch real = draw_batch();
   const int k = real.observed;
   stats.observed = k;
@@ -330,6 +344,7 @@ void Trainer::generator_step(StepStats& stats) {
     loss = ad::add(loss, ad::scale(rec, static_cast<Real>(train_.lambda_rec)));
   }
   ad::tape().backward(loss);
+  constant_weights.reset();
   stats.g_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(generator_->params(), train_.clip)
                                       : nn::global_grad_norm(generator_->params());
   adam_g_->step();

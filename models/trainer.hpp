@@ -6,9 +6,11 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "autograd/gemm.hpp"
 #include "data/preprocess.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/discriminator.hpp"
@@ -96,6 +98,7 @@ class Trainer {
   RealBatch draw_batch();
   int draw_burn_in();
   std::vector<Var> fake_sequence(const RealBatch& real, const Rollout& r, int burn_in) const;
+  std::optional<ad::ConstantOperandScope> weights_constant_until_update() const;
   double discriminator_step(StepStats& stats);
   void generator_step(StepStats& stats);
 

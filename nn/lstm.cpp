@@ -1,5 +1,6 @@
 #include "nn/lstm.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "autograd/gemm.hpp"
@@ -99,12 +100,16 @@ void cell_forward(Index B, Index H, Real* act, const Real* cp, Index cps, Real* 
 }
 }  // namespace
 
-Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps) {
+Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
   const Index B = state.rows(), H = w_hh.cols();
   SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_sequence",
                     "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
-  SUHMO_CHECK_SHAPE(steps > 0 && x_proj.rows() == steps * B && x_proj.cols() == 4 * H, "lstm_sequence",
-                    "input projection " + ad::shape_str(x_proj) + " must be " + ad::shape_str(steps * B, 4 * H));
+  SUHMO_CHECK_SHAPE(steps > 0 && x.rows() == steps * B, "lstm_sequence",
+                    "input " + ad::shape_str(x) + " must have " + std::to_string(steps * B) + " rows (steps x batch)");
+  SUHMO_CHECK_SHAPE(w_ih.rows() == 4 * H && w_ih.cols() == x.cols() && bias.rows() == 1 && bias.cols() == 4 * H,
+                    "lstm_sequence",
+                    "W_ih " + ad::shape_str(w_ih) + " must be " + ad::shape_str(4 * H, x.cols()) + " and the bias " +
+                        ad::shape_str(bias) + " " + ad::shape_str(1, 4 * H));
   ad::Tape& tp = ad::tape();
   const Index T = steps;
   MatMap out = tp.new_value(B, 2 * H);
@@ -119,11 +124,15 @@ Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps) {
     std::copy(sv + b * 2 * H, sv + b * 2 * H + H, hs + b * H);
     std::copy(sv + b * 2 * H + H, sv + b * 2 * H + 2 * H, cs + b * H);
   }
-  std::copy(x_proj.val().data(), x_proj.val().data() + T * B * 4 * H, act);
+  // Every step's input projection x_t W_ih^T + b, straight into the gate buffer (one GEMM).
+  MatMap(act, T * B, 4 * H).rowwise() = bias.val().row(0);
+  ad::gemm(ad::operand(x.val()), ad::operand(w_ih.val(), true), act, 4 * H, true);
+  // A zero initial h (the usual start) adds nothing through W_hh: skip that product (1/T of them).
+  const bool zero_start = std::all_of(hs, hs + B * H, [](Real v) { return v == Real(0); });
   for (Index t = 0; t < T; ++t) {
     Real* a = act + t * B * 4 * H;
     const Real* h_prev = hs + t * B * H;
-    ad::gemm({h_prev, B, H, H, false}, ad::operand(w_hh.val(), true), a, 4 * H, true);
+    if (t > 0 || !zero_start) ad::gemm({h_prev, B, H, H, false}, ad::operand(w_hh.val(), true), a, 4 * H, true);
     const bool last = t + 1 == T;
     // The new h goes to the next step's block, or (last step) straight into the output.
     Real* h_next = last ? out.data() : hs + (t + 1) * B * H;
@@ -132,8 +141,8 @@ Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps) {
   for (Index b = 0; b < B; ++b) std::copy(cs + T * B * H + b * H, cs + T * B * H + (b + 1) * H, out.data() + b * 2 * H + H);
   Real* dgates = tp.scratch(T * B * 4 * H);  // backward workspace
   Real* dhc = tp.scratch(2 * B * H);         // running dh, dc of the step being undone
-  return ad::make_op("lstm_sequence", out, {x_proj, state, w_hh},
-                     [x_proj, state, w_hh, T, B, H, hs, cs, act, tanh_c, dgates, dhc](const ad::Node& n) {
+  return ad::make_op("lstm_sequence", out, {x, w_ih, bias, state, w_hh},
+                     [x, w_ih, bias, state, w_hh, T, B, H, hs, cs, act, tanh_c, dgates, dhc](const ad::Node& n) {
     Real* dh = dhc;
     Real* dc = dhc + B * H;
     for (Index b = 0; b < B; ++b) {
@@ -162,7 +171,10 @@ Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps) {
       if (t > 0 || state.requires_grad())
         ad::gemm({dgt, B, 4 * H, 4 * H, false}, ad::operand(w_hh.val()), dh, H, false);
     }
-    if (x_proj.requires_grad()) x_proj.grad() += MatMap(dgates, T * B, 4 * H);
+    // dgates is d(x_t W_ih^T + b + h W_hh^T) for every step at once.
+    if (x.requires_grad()) ad::gemm({dgates, T * B, 4 * H, 4 * H, false}, ad::operand(w_ih.val()), x.grad(), true);
+    if (w_ih.requires_grad()) ad::tape().accumulate_weight_grad(w_ih, dgates, 4 * H, x.val().data(), x.cols(), T * B);
+    if (bias.requires_grad()) bias.grad() += MatMap(dgates, T * B, 4 * H).colwise().sum();
     if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, hs, H, T * B);
     if (state.requires_grad()) {
       Real* sg = state.grad().data();
@@ -198,9 +210,8 @@ Var LSTM::step_projected(Var x_proj, Var state) { return lstm_cell(x_proj, state
 Var LSTM::run(Var x, Index steps, Var state) {
   SUHMO_CHECK_SHAPE(steps > 0 && x.rows() % steps == 0, "LSTM::run",
                   "rows of " + ad::shape_str(x) + " are not a multiple of " + std::to_string(steps) + " steps");
-  const Index B = x.rows() / steps;
-  (void)B;
-  return lstm_sequence(project_input(x), state, w_hh_.var(), steps);
+  SUHMO_CHECK_SHAPE(x.cols() == input_, "LSTM", name() + " expects " + std::to_string(input_) + " input columns, got " + ad::shape_str(x));
+  return lstm_sequence(x, w_ih_.var(), ad::add(b_ih_.var(), b_hh_.var()), state, w_hh_.var(), steps);
 }
 
 Var LSTM::zero_state(Index batch) const {

@@ -20,11 +20,15 @@ namespace nn {
 /// x_proj (B,4H), state (B,2H), w_hh (4H,H).
 Var lstm_cell(Var x_proj, Var state, Var w_hh);
 
-/// A whole sequence of fused LSTM steps in one node: x_proj (T*B,4H) time-major (rows t*B..t*B+B-1
-/// are step t's input projection), state (B,2H), w_hh (4H,H) -> the final [h | c] (B,2H).
-/// The same values as T lstm_cell steps, but the backward writes every step's gate gradients
-/// into one (T*B,4H) block: dx_proj is that block, and dW_hh is one GEMM over all T*B rows.
-Var lstm_sequence(Var x_proj, Var state, Var w_hh, Index steps);
+/// A whole sequence of fused LSTM steps in one node, the input projection included:
+///   x (T*B,I) time-major (rows t*B..t*B+B-1 are step t), w_ih (4H,I), bias (1,4H), state (B,2H),
+///   w_hh (4H,H) -> the final [h | c] (B,2H).
+/// Step t is lstm_cell(x_t W_ih^T + bias, state_{t-1}, w_hh): the same values as projecting then
+/// stepping, without a (T*B,4H) projection node (no value, no gradient buffer: the projection is
+/// computed straight into the gate buffer). The backward writes every step's gate gradients G
+/// into one (T*B,4H) block, and then dx += G W_ih, dW_ih += G^T x, dbias += column sums of G and
+/// dW_hh += G^T [h_0..h_{T-1}] are one GEMM each over all T*B rows.
+Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps);
 
 /// h of a [h | c] state: (B,2H) -> (B,H).
 Var lstm_hidden(Var state);

@@ -1,6 +1,7 @@
 // Adam, StepLR and gradient clipping over a ParamStore's flat arrays (see optim.hpp).
 #include "nn/optim.hpp"
 
+#include "autograd/gemm.hpp"
 #include "autograd/parallel.hpp"
 
 #include <algorithm>
@@ -50,6 +51,8 @@ void Adam::step() {
   if (store_->size() != size_)
     throw std::logic_error("Adam: the parameter store grew from " + std::to_string(size_) + " to " +
                            std::to_string(store_->size()) + " scalars after the optimiser was created");
+  if (ad::declared_constant(store_->values(), store_->size()))
+    throw std::logic_error("Adam: step inside an ad::ConstantOperandScope that declares these parameters constant");
   ++step_;
   const double t = static_cast<double>(step_);
   // The scalar factors are formed in double, as PyTorch forms them in Python floats.
@@ -62,18 +65,23 @@ void Adam::step() {
   const Real one_minus_b2 = static_cast<Real>(1.0 - options_.beta2);
   const Real eps = static_cast<Real>(options_.eps);
 
-  Real* p = store_->values();
-  const Real* g = store_->grads();
-  Real* m = store_->adam_m();
-  Real* v = store_->adam_v();
-  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(size_);
+  Real* __restrict p = store_->values();
+  const Real* __restrict g = store_->grads();
+  Real* __restrict m = store_->adam_m();
+  Real* __restrict v = store_->adam_v();
+  const Index n = static_cast<Index>(size_);
   // Element-wise, so any schedule is deterministic. The expression order mirrors ATen's kernels
   // (mul_+add_, addcmul_, sqrt/div/add_, addcdiv_) so float64 results agree to the last bits.
-  ad::parallel_for(n, n >= ad::kParallelElements, [&](Index i) {
-    m[i] = m[i] * b1 + g[i] * one_minus_b1;
-    v[i] = v[i] * b2 + one_minus_b2 * g[i] * g[i];
-    const Real denom = std::sqrt(v[i]) / bc2_sqrt + eps;
-    p[i] = p[i] + (-step_size) * m[i] / denom;
+  // Chunks of a plain loop, so the compiler vectorises it (sqrt and division stay IEEE).
+  constexpr Index kChunk = 4096;
+  ad::parallel_for((n + kChunk - 1) / kChunk, n >= ad::kParallelElements, [&](Index chunk) {
+    const Index end = std::min(n, (chunk + 1) * kChunk);
+    for (Index i = chunk * kChunk; i < end; ++i) {
+      m[i] = m[i] * b1 + g[i] * one_minus_b1;
+      v[i] = v[i] * b2 + one_minus_b2 * g[i] * g[i];
+      const Real denom = std::sqrt(v[i]) / bc2_sqrt + eps;
+      p[i] = p[i] + (-step_size) * m[i] / denom;
+    }
   });
 }
 

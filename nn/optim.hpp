@@ -32,7 +32,8 @@ class Adam {
   explicit Adam(ad::ParamStore& store, const AdamOptions& options = {});
 
   /// One update of every parameter from the gradients currently in the store.
-  /// Throws std::logic_error when the store's size changed after construction.
+  /// Throws std::logic_error when the store's size changed after construction, or when an
+  /// ad::ConstantOperandScope still declares its values constant.
   void step();
 
   double lr() const { return options_.lr; }

@@ -97,6 +97,36 @@ TEST_CASE("the fused LSTM cell equals its composite of primitive ops", "[layers]
   }
 }
 
+TEST_CASE("the fused LSTM sequence from a zero state (step 0 skips W_hh) equals stepping the cell", "[layers]") {
+  std::mt19937_64 rng(13);
+  const Index T = 4, B = 3, I = 2, H = 5;
+  ParamStore store;
+  nn::LSTM lstm(store, "lstm", I, H, rng);
+  Mat x = test::randn(T * B, I, rng), R = test::randn(B, 2 * H, rng);
+  auto run = [&](bool fused) {
+    tape().clear();
+    store.zero_grad();
+    Var xv = tape().variable(x), s = tape().variable(Mat::Zero(B, 2 * H));
+    Var y;
+    if (fused) {
+      y = lstm.run(xv, T, s);
+    } else {
+      Var proj = lstm.project_input(xv), state = s;
+      for (Index t = 0; t < T; ++t) state = lstm.step_projected(slice_rows(proj, t * B, B), state);
+      y = state;
+    }
+    tape().backward(sum_all(mul(y, tape().constant(R))));
+    std::vector<Mat> out = {y.val(), xv.grad(), s.grad(), MatMap(store.grads(), 1, static_cast<Index>(store.size()))};
+    tape().clear();
+    return out;
+  };
+  auto fused = run(true), stepped = run(false);
+  for (std::size_t i = 0; i < fused.size(); ++i) {
+    INFO("tensor " << i << " max diff " << (fused[i] - stepped[i]).cwiseAbs().maxCoeff());
+    CHECK(fused[i].isApprox(stepped[i], 1e-12));
+  }
+}
+
 TEST_CASE("attention layers pass the gradient check", "[gradcheck][layers]") {
   std::mt19937_64 rng(4);
   const Index B = 2, T = 3, d = 4;
