@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
@@ -16,6 +17,15 @@ using StridedMut = Eigen::Map<Mat, 0, Eigen::OuterStride<>>;
 using Arr = Eigen::Map<Eigen::Array<Real, Eigen::Dynamic, 1>>;
 using ConstArr = Eigen::Map<const Eigen::Array<Real, Eigen::Dynamic, 1>>;
 using ad::kParallelElements;
+
+/// The (T*B, 4H) gate-gradient block of an lstm_sequence backward. One per thread, shared by every
+/// sequence (each backward is done with it before the next starts), so a step does not keep one
+/// such block per sequence on the tape; it grows to the longest sequence seen and stays.
+Real* sequence_gate_gradients(std::size_t size) {
+  thread_local std::vector<Real> block;
+  if (block.size() < size) block.resize(size);
+  return block.data();
+}
 }  // namespace
 
 Var lstm_cell(Var x_proj, Var state, Var w_hh) {
@@ -48,7 +58,10 @@ Var lstm_cell(Var x_proj, Var state, Var w_hh) {
     tc = c.tanh();
     h = o * tc;
   });
-  Real* dgates = tp.scratch(B * 4 * H);  // backward workspace, allocated with the step
+  // Backward workspace, allocated with the step (its dW_hh product is deferred to the end of the
+  // sweep, so it must outlive the backward call); none when no gradient will flow.
+  const bool differentiable = tp.grad_enabled() && (x_proj.requires_grad() || state.requires_grad() || w_hh.requires_grad());
+  Real* dgates = differentiable ? tp.scratch(B * 4 * H) : nullptr;
   return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
     const Index B = act.rows(), H = act.cols() / 4;
     MatMap dg(dgates, B, 4 * H);
@@ -139,10 +152,10 @@ Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
     cell_forward(B, H, a, cs + t * B * H, H, h_next, last ? 2 * H : H, cs + (t + 1) * B * H, H, tanh_c + t * B * H);
   }
   for (Index b = 0; b < B; ++b) std::copy(cs + T * B * H + b * H, cs + T * B * H + (b + 1) * H, out.data() + b * 2 * H + H);
-  Real* dgates = tp.scratch(T * B * 4 * H);  // backward workspace
-  Real* dhc = tp.scratch(2 * B * H);         // running dh, dc of the step being undone
+  Real* dhc = tp.scratch(2 * B * H);  // running dh, dc of the step being undone
   return ad::make_op("lstm_sequence", out, {x, w_ih, bias, state, w_hh},
-                     [x, w_ih, bias, state, w_hh, T, B, H, hs, cs, act, tanh_c, dgates, dhc](const ad::Node& n) {
+                     [x, w_ih, bias, state, w_hh, T, B, H, hs, cs, act, tanh_c, dhc](const ad::Node& n) {
+    Real* dgates = sequence_gate_gradients(static_cast<std::size_t>(T * B * 4 * H));
     Real* dh = dhc;
     Real* dc = dhc + B * H;
     for (Index b = 0; b < B; ++b) {
@@ -173,9 +186,12 @@ Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
     }
     // dgates is d(x_t W_ih^T + b + h W_hh^T) for every step at once.
     if (x.requires_grad()) ad::gemm({dgates, T * B, 4 * H, 4 * H, false}, ad::operand(w_ih.val()), x.grad(), true);
-    if (w_ih.requires_grad()) ad::tape().accumulate_weight_grad(w_ih, dgates, 4 * H, x.val().data(), x.cols(), T * B);
+    // The weight gradients now, not deferred: each is already one GEMM over T*B rows, and the
+    // block is reused by the next sequence's backward.
+    const ad::GemmOperand gates_t{dgates, T * B, 4 * H, 4 * H, true};
+    if (w_ih.requires_grad()) ad::gemm(gates_t, ad::operand(x.val()), w_ih.grad(), true);
     if (bias.requires_grad()) bias.grad() += MatMap(dgates, T * B, 4 * H).colwise().sum();
-    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, hs, H, T * B);
+    if (w_hh.requires_grad()) ad::gemm(gates_t, {hs, T * B, H, H, false}, w_hh.grad(), true);
     if (state.requires_grad()) {
       Real* sg = state.grad().data();
       for (Index b = 0; b < B; ++b) {

@@ -26,8 +26,9 @@ Var lstm_cell(Var x_proj, Var state, Var w_hh);
 /// Step t is lstm_cell(x_t W_ih^T + bias, state_{t-1}, w_hh): the same values as projecting then
 /// stepping, without a (T*B,4H) projection node (no value, no gradient buffer: the projection is
 /// computed straight into the gate buffer). The backward writes every step's gate gradients G
-/// into one (T*B,4H) block, and then dx += G W_ih, dW_ih += G^T x, dbias += column sums of G and
-/// dW_hh += G^T [h_0..h_{T-1}] are one GEMM each over all T*B rows.
+/// into one (T*B,4H) block (a per-thread workspace, not tape memory), and then dx += G W_ih,
+/// dW_ih += G^T x, dbias += column sums of G and dW_hh += G^T [h_0..h_{T-1}] are one GEMM each
+/// over all T*B rows, done at once (not deferred to the end of the sweep).
 Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps);
 
 /// h of a [h | c] state: (B,2H) -> (B,H).
