@@ -43,7 +43,6 @@ class Arena {
 
   std::size_t bytes_reserved() const;          ///< total size of all blocks
   std::size_t bytes_in_use() const;            ///< bytes handed out since the last recover_all()
-  std::size_t bytes_high_water() const { return high_water_; }  ///< the most ever live at once
   std::size_t block_allocations() const { return block_allocations_; }  ///< heap calls ever made
 
  private:
@@ -55,7 +54,7 @@ class Arena {
   std::size_t current_ = 0;  // index of the block being filled
   std::size_t offset_ = 0;   // first free byte in blocks_[current_]
   std::size_t live_ = 0;     // bytes handed out and not recovered (without skipped block ends)
-  std::size_t high_water_ = 0;
+  std::size_t high_water_ = 0;  // the most ever live at once: the size recover_all() gathers to
   std::size_t block_allocations_ = 0;
 
   std::byte* new_block(std::size_t size);

@@ -9,6 +9,7 @@
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "autograd/parallel.hpp"
@@ -17,6 +18,14 @@ SUHMO_BEGIN
 namespace ad {
 
 namespace {
+
+/// Thread t's contiguous share [lo, hi) of `extent` output rows or columns among nt threads, in
+/// multiples of 16 (a SIMD register of floats), so every share keeps full-width kernels.
+std::pair<Index, Index> thread_share(Index extent, int t, int nt) {
+  const Index per = (extent / nt + 15) / 16 * 16;
+  const Index lo = std::min<Index>(extent, t * per), hi = t + 1 == nt ? extent : std::min<Index>(extent, lo + per);
+  return {lo, hi};
+}
 
 /// Per-thread packing buffers, grown on demand and kept (64-byte aligned).
 struct PackBuffers {
@@ -272,8 +281,7 @@ void packed_product(PackedOperand& p, const GemmOperand& A, const GemmOperand& B
     if (split_n) {
       share(extent * t / nt, extent * (t + 1) / nt, 0, m);
     } else {
-      const Index per = (extent / nt + 15) / 16 * 16;
-      const Index lo = std::min<Index>(extent, t * per), hi = t + 1 == nt ? extent : std::min<Index>(extent, lo + per);
+      const auto [lo, hi] = thread_share(extent, t, nt);
       share(0, p.row_blocks(), lo, hi);
     }
   }
@@ -299,16 +307,13 @@ void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool a
     serial(A, B, 0, m, 0, n, c, ldc, alpha);
     return;
   }
-  // Split the larger output dimension into one contiguous share per thread, in multiples of 16
-  // (a SIMD register of floats), so every share keeps full-width kernels.
+  // Split the larger output dimension into one contiguous share per thread.
   const bool split_n = n >= m;
   const Index extent = split_n ? n : m;
   const int parts = static_cast<int>(std::min<Index>(threads, std::max<Index>(1, extent / 16)));
 #pragma omp parallel num_threads(parts)
   {
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-    const Index per = (extent / nt + 15) / 16 * 16;
-    const Index lo = std::min<Index>(extent, t * per), hi = t + 1 == nt ? extent : std::min<Index>(extent, lo + per);
+    const auto [lo, hi] = thread_share(extent, omp_get_thread_num(), omp_get_num_threads());
     if (split_n)
       serial(A, B, 0, m, lo, hi, c, ldc, alpha);
     else

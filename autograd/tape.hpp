@@ -137,6 +137,14 @@ class Tape {
   void rewind(Mark m);
 
   bool grad_enabled() const { return grad_enabled_; }
+  /// Whether an op over these inputs records a backward (gradients on, some input needs one):
+  /// the rule record() applies, for ops that want to skip backward-only work otherwise.
+  bool records_backward(std::span<const Var> inputs) const {
+    if (!grad_enabled_) return false;
+    for (const Var& in : inputs)
+      if (in.requires_grad()) return true;
+    return false;
+  }
   void set_grad_enabled(bool on) { grad_enabled_ = on; }
   std::size_t num_nodes() const { return nodes_.size(); }
   const Arena& arena() const { return arena_; }
@@ -214,10 +222,7 @@ Var Tape::record(const char* op, MatMap value, std::span<const Var> inputs, Back
   static_assert(std::is_trivially_destructible_v<Fn>,
                 "a backward lambda lives in the arena and is never destroyed: capture only Vars, "
                 "scalars, pointers and Eigen::Map views");
-  bool needs_grad = false;
-  if (grad_enabled_)
-    for (const Var& in : inputs) needs_grad = needs_grad || in.requires_grad();
-  if (!needs_grad) return Var(new_node(op, value.data(), value.rows(), value.cols(), false));
+  if (!records_backward(inputs)) return Var(new_node(op, value.data(), value.rows(), value.cols(), false));
   void* mem = arena_.allocate(sizeof(FnNode<Fn>));
   auto* node = new (mem) FnNode<Fn>(Fn(std::forward<Backward>(backward)));
   node->op = op;

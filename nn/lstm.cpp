@@ -60,8 +60,8 @@ Var lstm_cell(Var x_proj, Var state, Var w_hh) {
   });
   // Backward workspace, allocated with the step (its dW_hh product is deferred to the end of the
   // sweep, so it must outlive the backward call); none when no gradient will flow.
-  const bool differentiable = tp.grad_enabled() && (x_proj.requires_grad() || state.requires_grad() || w_hh.requires_grad());
-  Real* dgates = differentiable ? tp.scratch(B * 4 * H) : nullptr;
+  const Var inputs[] = {x_proj, state, w_hh};
+  Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
   return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
     const Index B = act.rows(), H = act.cols() / 4;
     MatMap dg(dgates, B, 4 * H);

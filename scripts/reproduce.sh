@@ -221,6 +221,10 @@ def mean_of(name, getter):
     st = stats(values(name, getter))
     return st
 
+wall_last = settings.get("wall_minutes")
+wall_total = settings.get("wall_minutes_total", wall_last)
+sittings = "" if wall_total == wall_last else f" over several sittings (finished runs are kept), the last one {wall_last} min"
+
 any_json = next((js[0] for js in results.values() if js), None)
 out = []
 P = out.append
@@ -249,8 +253,7 @@ P(f"- Data: `{os.environ['DATA']}` (real 68-point landmark tracks; train split f
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "
   f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` (hidden 64, batch 16, lr 5e-4 / 2e-4, anchor input, burn-in 360, 24 velocity modes, "
   f"velocity moment matching 3, mean reversion 0.01, LSTM sequence discriminators, a snapshot every 1000 iterations; "
-  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {settings.get('wall_minutes_total', settings.get('wall_minutes'))} min"
-  f"{'' if settings.get('wall_minutes_total', settings.get('wall_minutes')) == settings.get('wall_minutes') else ' over several sittings (finished runs are kept), the last one ' + settings.get('wall_minutes') + ' min'}.")
+  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {wall_total} min{sittings}.")
 if settings.get("select", "0") == "1":
     P("- Model selection: each run is scored with the snapshot that best keeps a face and moves like the data on 6 "
       "TRAIN references (`scripts/select_snapshot.py`: IOD within 0.7-1.4x, speed within 0.5-2x; the test split is not "

@@ -59,7 +59,7 @@ TEST_CASE("gemm equals Eigen's product for every transposition, on 1 and 2 threa
           Mat want = A * B;
           INFO("threads " << threads << " m " << s.m << " n " << s.n << " k " << s.k << " ta " << ta << " tb " << tb);
           CHECK(rel_error(product(stored(A, ta), ta, stored(B, tb), tb), want) < 1e-13);
-          // Accumulating form with a scale: C = 2 C0 ... here C0 + alpha op(A) op(B).
+          // Accumulating form with a scale: C = C0 + alpha op(A) op(B).
           Mat c = Mat::Ones(s.m, s.n);
           gemm(operand(stored(A, ta), ta), operand(stored(B, tb), tb), c, true, Real(-0.5));
           CHECK(rel_error(c, Mat(Mat::Ones(s.m, s.n) - 0.5 * want)) < 1e-13);
