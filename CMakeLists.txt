@@ -7,6 +7,7 @@ project(suhmo VERSION 0.1.0 LANGUAGES CXX)
 option(SUHMO_NATIVE "Optimise for the build machine's CPU (-march=native); turn off for portable binaries" ON)
 option(SUHMO_WITH_MEDIA "Build landmark extraction (dlib + FFmpeg) and GIF output (giflib)" ON)
 option(SUHMO_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(SUHMO_WITH_ONEDNN "Run the float32 build's large matrix products on oneDNN (libdnnl-dev) instead of Eigen" ON)
 option(SUHMO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -20,6 +21,20 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(cxxopts REQUIRED)
+if(SUHMO_WITH_ONEDNN)
+  # Not find_package(dnnl): Debian's dnnl-config.cmake also demands the OpenCL headers, which
+  # the CPU-only use here does not need.
+  find_path(DNNL_INCLUDE_DIR dnnl.h)
+  find_library(DNNL_LIBRARY dnnl)
+  if(NOT DNNL_INCLUDE_DIR OR NOT DNNL_LIBRARY)
+    message(FATAL_ERROR "SUHMO_WITH_ONEDNN is ON but oneDNN was not found: install libdnnl-dev (scripts/setup.sh does) "
+                        "or configure with -DSUHMO_WITH_ONEDNN=OFF (every product then runs on Eigen, about 1.5x slower)")
+  endif()
+  add_library(suhmo_dnnl INTERFACE)
+  set(SUHMO_DNNL_TARGET suhmo_dnnl)
+  target_include_directories(suhmo_dnnl SYSTEM INTERFACE ${DNNL_INCLUDE_DIR})
+  target_link_libraries(suhmo_dnnl INTERFACE ${DNNL_LIBRARY})
+endif()
 
 add_library(suhmo_build_flags INTERFACE)
 target_compile_options(suhmo_build_flags INTERFACE -Wall -Wextra -Wno-unused-parameter)
@@ -70,6 +85,12 @@ foreach(prec f32 f64)
   target_link_libraries(suhmo_${prec}_objects PUBLIC suhmo_common Eigen3::Eigen OpenMP::OpenMP_CXX
                         PRIVATE $<BUILD_INTERFACE:suhmo_build_flags>)
   add_library(suhmo_${prec} STATIC $<TARGET_OBJECTS:suhmo_${prec}_objects>)
+  if(prec STREQUAL f32 AND SUHMO_WITH_ONEDNN)
+    # oneDNN's matmul is float32: the float64 build (gradient checks) keeps Eigen for everything.
+    target_compile_definitions(suhmo_${prec}_objects PRIVATE SUHMO_HAVE_ONEDNN=1)
+    target_link_libraries(suhmo_${prec}_objects PUBLIC suhmo_dnnl)
+    target_link_libraries(suhmo_${prec} PUBLIC suhmo_dnnl)
+  endif()
   target_compile_definitions(suhmo_${prec} PUBLIC SUHMO_REAL=${real} SUHMO_REAL_NS=real_${prec})
   target_include_directories(suhmo_${prec} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/suhmo>)
@@ -117,7 +138,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS suhmo_common suhmo_f32 suhmo_f64 EXPORT suhmoTargets
+install(TARGETS suhmo_common suhmo_f32 suhmo_f64 ${SUHMO_DNNL_TARGET} EXPORT suhmoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS suhmo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 foreach(dir autograd nn models losses data metrics media)

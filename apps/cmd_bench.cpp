@@ -20,6 +20,7 @@
 
 #include "apps/command.hpp"
 #include "autograd/gemm.hpp"
+#include "autograd/gemm_onednn.hpp"
 #include "autograd/ops.hpp"
 #include "bench/hooks.hpp"
 #include "bench/peer_gan.hpp"
@@ -227,6 +228,8 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
   js.num("params_mb", static_cast<double>(4 * (gan.g_params().size() + gan.d_params().size()) * sizeof(Real)) / (1 << 20));
   js.num("packed_operands", static_cast<double>(ad::packed_operand_count()));
   js.num("packed_operands_mb", static_cast<double>(ad::packed_operand_bytes()) / (1 << 20));
+  js.num("onednn_packed_weights_mb", static_cast<double>(ad::onednn_packed_weight_bytes()) / (1 << 20));
+  js.num("onednn_primitives", static_cast<double>(ad::onednn_primitive_count()));
   js.num("heap_allocs_per_iter", blocks0 >= 0 ? static_cast<double>(blocks1 - blocks0) / iters : NAN);
   js.num("foreign_cpu_s", foreign);
   js.num("self_cpu_s", self);
@@ -345,6 +348,8 @@ int run_bench(int argc, char** argv) {
       ("windows", "file of 'start tau' lines: the windows to use, in draw order (bench/torch_windows.py)", cxxopts::value<std::string>()->default_value(""))
       ("reuse-packed", "each step packs a weight once for all its products (ad::ConstantOperandScope); false: per product",
        cxxopts::value<bool>()->default_value("true"))
+      ("gemm", "onednn|eigen: the kernels of the large products (onednn needs a float32 build with oneDNN)",
+       cxxopts::value<std::string>()->default_value(ad::onednn_available() ? "onednn" : "eigen"))
       ("peak", "measure the fp32 peak (FMA kernel, Eigen sgemm) first", cxxopts::value<bool>()->default_value("true"))
       ("peak-gflops", "use this fp32 peak instead of measuring it", cxxopts::value<double>()->default_value("0"))
       ("precision", "also compare float32 with float64 on one iteration (suhmo_bench only)", cxxopts::value<bool>()->default_value("false"))
@@ -369,11 +374,17 @@ int run_bench(int argc, char** argv) {
   omp_set_num_threads(threads);
   Eigen::setNbThreads(threads);
   const bool quiet = a["quiet"].as<bool>();
+  const std::string gemm = a["gemm"].as<std::string>();
+  if (gemm != "onednn" && gemm != "eigen") throw UsageError("--gemm must be onednn or eigen, not '" + gemm + "'");
+  if (gemm == "onednn" && !ad::onednn_available())
+    throw UsageError("--gemm onednn: this build has no oneDNN (float32 build configured with SUHMO_WITH_ONEDNN=ON)");
+  ad::set_gemm_backend(gemm == "onednn" ? ad::GemmBackend::onednn : ad::GemmBackend::eigen);
 
   Json js;
   js.str("cpu", cpu_model());
   js.num("threads", threads);
   js.str("precision", sizeof(Real) == 4 ? "float32" : "float64");
+  js.str("gemm_backend", gemm);
   if (a["generate"].as<bool>()) {
     js.str("mode", "generate");
     bench_generation(js, variant, H, a["faces"].as<int>(), a["frames"].as<int>(), 100, quiet);

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "autograd/gemm_onednn.hpp"
 #include "autograd/parallel.hpp"
 
 SUHMO_BEGIN
@@ -153,11 +154,6 @@ ConstantOperands& constant_operands() {
   return c;
 }
 
-/// Products with more rows than this amortise their own packing (its cost relative to the
-/// arithmetic falls as 1/m), so they neither use nor create a kept copy: it would cost memory
-/// for a gain of a few percent at most.
-constexpr Index kThinProductRows = 256;
-
 /// The packed operand to use for op(B), or null for the ordinary path: outside any scope, for
 /// memory not declared constant, for products with many rows, and on an operand's first use in
 /// a scope (a weight used once gains nothing from a kept copy, so it costs no memory).
@@ -292,11 +288,14 @@ void packed_product(PackedOperand& p, const GemmOperand& A, const GemmOperand& B
 void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool accumulate, Real alpha) {
   const Index m = A.op_rows(), n = B.op_cols(), k = A.op_cols();
   if (B.op_rows() != k) throw std::invalid_argument("gemm: inner sizes differ");
+  const double flops = 2.0 * static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
+  const bool nested = omp_in_parallel();
+  static const double tune_min = std::getenv("TUNE_MIN") ? std::atof(std::getenv("TUNE_MIN")) : kOnednnMinFlops;
+  if (!nested && flops >= tune_min && std::min({m, n, k}) >= kOnednnMinExtent && onednn_gemm(A, B, c, ldc, accumulate, alpha))
+    return;
   if (!accumulate)
     for (Index i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, Real(0));
   if (m == 0 || n == 0 || k == 0) return;
-  const double flops = 2.0 * static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
-  const bool nested = omp_in_parallel();
   const int threads = nested ? 1 : omp_get_max_threads();
   // Inside a parallel region two threads could race to pack the same operand: no reuse there.
   if (PackedOperand* packed = nested ? nullptr : reusable_operand(B, m)) {
@@ -341,6 +340,11 @@ ConstantOperandScope::~ConstantOperandScope() {
 }
 
 bool declared_constant(const Real* data, std::size_t size) { return constant_operands().covers(data, size); }
+
+std::int64_t open_constant_scope() {
+  const ConstantOperands& c = constant_operands();
+  return c.depth > 0 ? c.scope : 0;
+}
 
 std::size_t packed_operand_count() {
   const auto& e = constant_operands().entries;

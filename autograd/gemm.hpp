@@ -9,9 +9,11 @@
 //    large enough to pay for the fork; small products, and products called from inside a
 //    parallel region, run on the calling thread.
 // The kernels are Eigen's (gebp with its packing routines), so results are the same as Eigen's
-// single-threaded product to rounding.
+// single-threaded product to rounding; in the float32 build the large products go to oneDNN
+// instead (gemm_onednn.hpp), which is about 1.7x faster on them.
 #pragma once
 
+#include <cstdint>
 #include <initializer_list>
 #include <span>
 
@@ -46,6 +48,12 @@ void gemm(const GemmOperand& a, const GemmOperand& b, M&& c, bool accumulate, Re
 /// Products below this many flops (2 m n k) run on one thread.
 inline constexpr double kGemmParallelFlops = 6.0e6;
 
+/// In the float32 build with oneDNN (autograd/gemm_onednn.hpp), products of at least this many
+/// flops whose three sizes are all at least kOnednnMinExtent run on oneDNN's kernels; the rest
+/// (and every product inside a parallel region) on Eigen's, as described above.
+inline constexpr double kOnednnMinFlops = 1.0e6;
+inline constexpr Index kOnednnMinExtent = 8;
+
 /// Within this scope the calling thread promises that the memory it names does not change (a
 /// training step's weights between its forward pass and its optimiser step). A product whose right
 /// operand lies in that memory, with at most 256 rows (a thin product, where packing costs about
@@ -75,8 +83,18 @@ class ConstantOperandScope {
 /// copies would allocate in steady state.
 inline constexpr long kPackedOperandLifetime = 256;
 
+/// Products with more rows than this amortise their own packing (its cost relative to the
+/// arithmetic falls as 1/m), so they neither use nor create a kept copy: it would cost memory
+/// for a gain of a few percent at most.
+inline constexpr Index kThinProductRows = 256;
+
 /// True when an open ConstantOperandScope of this thread covers any of [data, data + size).
 bool declared_constant(const Real* data, std::size_t size);
+
+/// The serial number of this thread's outermost open ConstantOperandScope (a new one per
+/// outermost scope, counting from 1), or 0 outside every scope. A kept copy made under one serial
+/// is stale under any other.
+std::int64_t open_constant_scope();
 
 /// Packed copies this thread holds between scopes, and their size in bytes (tests, benchmarks).
 std::size_t packed_operand_count();
