@@ -17,6 +17,9 @@ Var matmul_tn(Var a, Var b);  ///< A^T B        (k,n)(k,m) -> (n,m)
 /// x W^T + 1 b in one node (the bias is the GEMM's starting value; no separate add pass).
 /// x (n,k), W (m,k), b (1,m) -> (n,m).
 Var linear(Var x, Var w, Var b);
+/// leaky_relu(x W^T + 1 b, slope) in one node, slope >= 0: the pre-activation is neither kept
+/// nor given a gradient buffer (an MLP's hidden layers; half their tape memory).
+Var linear_leaky_relu(Var x, Var w, Var b, Real slope);
 
 // ---- ops_elementwise.cpp -------------------------------------------------------------------
 Var add(Var a, Var b);            ///< a + b, same shapes

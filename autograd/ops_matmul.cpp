@@ -1,5 +1,8 @@
 // Matrix products. Eigen's GEMM does the work (and its OpenMP threads under -fopenmp); the
 // backward passes are two more GEMMs, accumulated straight into the input gradients.
+#include <stdexcept>
+#include <string>
+
 #include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 
@@ -59,6 +62,30 @@ Var linear(Var x, Var w, Var b) {
   });
 }
 SUHMO_REGISTER_OP("linear");
+
+/// Y = leaky_relu(X W^T + 1 b, slope), slope >= 0.   Shapes as linear's.
+/// With P = X W^T + 1 b and dP = dY (Y > 0 ? 1 : slope): dX += dP W,  dW += dP^T X (deferred),
+/// db += sum over rows of dP. For slope >= 0, Y > 0 exactly when P > 0, so the mask comes from Y
+/// and P is never stored. dP overwrites dY in this node's own gradient buffer: nothing reads dY
+/// after this backward, and the deferred dW product then reads dP from there.
+Var linear_leaky_relu(Var x, Var w, Var b, Real slope) {
+  SUHMO_CHECK_SHAPE(x.cols() == w.cols(), "linear_leaky_relu", "inner sizes differ: " + shape_str(x) + " x " + shape_str(w) + "^T");
+  SUHMO_CHECK_SHAPE(b.rows() == 1 && b.cols() == w.rows(), "linear_leaky_relu",
+                    "bias " + shape_str(b) + " must be (1," + std::to_string(w.rows()) + ")");
+  if (!(slope >= Real(0))) throw std::invalid_argument("linear_leaky_relu: the slope must be >= 0 (got " + std::to_string(slope) + ")");
+  MatMap y = tape().new_value(x.rows(), w.rows());
+  y.rowwise() = b.val().row(0);
+  gemm(operand(x.val()), operand(w.val(), true), y, true);
+  y.array() = (y.array() > Real(0)).select(y.array(), slope * y.array());
+  return make_op("linear_leaky_relu", y, {x, w, b}, [x, w, b, slope](const Node& n) {
+    MatMap dp = n.gradient();
+    dp.array() = (n.value().array() > Real(0)).select(dp.array(), slope * dp.array());
+    if (x.requires_grad()) gemm(operand(dp), operand(w.val()), x.grad(), true);
+    if (w.requires_grad()) tape().accumulate_weight_grad(w, n.grad, n.cols, x.val().data(), x.cols(), x.rows());
+    if (b.requires_grad()) b.grad() += dp.colwise().sum();
+  });
+}
+SUHMO_REGISTER_OP("linear_leaky_relu");
 
 }  // namespace ad
 SUHMO_END

@@ -97,6 +97,7 @@ PeerGAN::PeerGAN(const PeerConfig& c)
     }
   }
   z_.resize(B, 2 * c.hidden);
+  fake_.resize(T * B, kFrame);
   parts_.reserve(8);
   steps_.reserve(static_cast<std::size_t>(T));
 }
@@ -173,11 +174,15 @@ double PeerGAN::d_step(Window wj, Window wm) {
   {
     std::optional<ad::ConstantOperandScope> constant_weights;
     if (config_.reuse_packed_weights) constant_weights.emplace({g_store_.value_span(), d_store_.value_span()});
-    Var fake;
     {
+      // No gradient flows into G in this step, so only the generated sequence is needed: keep a
+      // copy and give the generator's intermediates back to the arena now (PyTorch frees them
+      // as it goes under no_grad). At H=1024, B=120 that is a third of the step's tape.
       ad::NoGrad no_grad;
-      fake = generate();
+      ad::TapeScope discarded;
+      fake_ = generate().val();
     }
+    Var fake = tp.external(fake_.data(), nullptr, fake_.rows(), fake_.cols());
     Var real = tp.external(real_.data(), nullptr, real_.rows(), real_.cols());
     Scores sr = score(kinematics(real), wj, wm);
     Scores sf = score(kinematics(fake), wj, wm);

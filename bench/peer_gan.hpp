@@ -102,6 +102,7 @@ class PeerGAN {
   nn::Adam adam_g_, adam_d_;
   // data: the random walk, time-major (T*B, 136) targets and the first frame (B, 136)
   Mat real_, p0_, v0_, z_;
+  Mat fake_;  // the D step's generated sequence, kept outside the tape (d_step)
   std::vector<Var> parts_, steps_;  // reused: no allocation per step
   std::vector<Window> preset_;
   std::size_t preset_at_ = 0;

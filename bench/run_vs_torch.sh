@@ -2,7 +2,7 @@
 # suhmo vs the PyTorch peer, back to back in the same run, per (H, B) cell, 2 threads.
 #
 #   bench/run_vs_torch.sh [--build DIR] [--iters N] [--warmup W] [--H "128 256 512 1024"] [--B "32 120"]
-#                         [--generation] [--force] [--out DIR]
+#                         [--generation] [--gemm onednn|eigen] [--force] [--out DIR]
 #
 # Both sides time the same windows (bench/torch_windows.py replays the peer's window generator),
 # the same warm-up and iteration counts. Each side records the CPU time other processes used
@@ -13,7 +13,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=$here/../build-bench
 peer=$here/../../shared/bench/torch_suhmo_step.py
-iters=10 warmup=3 Hs="128 256 512 1024" Bs="32 120" force=0 generation=0 out=""
+iters=10 warmup=3 Hs="128 256 512 1024" Bs="32 120" force=0 generation=0 out="" gemm_args=()
 while [ $# -gt 0 ]; do
   case $1 in
     --build) build=$2; shift ;;
@@ -24,6 +24,7 @@ while [ $# -gt 0 ]; do
     --force) force=1 ;;
     --generation) generation=1 ;;
     --out) out=$2; shift ;;
+    --gemm) gemm_args=(--gemm "$2"); shift ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -48,7 +49,7 @@ for H in $Hs; do
   for B in $Bs; do
     /usr/bin/python3 "$here/torch_windows.py" $((warmup + iters)) > "$out/windows_${H}_${B}.txt"
     "$bin" --hidden "$H" --batch "$B" --iters "$iters" --warmup "$warmup" --threads 2 --windows "$out/windows_${H}_${B}.txt" \
-      --peak-gflops "$peak" --quiet --json "$out/suhmo.jsonl"
+      --peak-gflops "$peak" "${gemm_args[@]}" --quiet --json "$out/suhmo.jsonl"
     /usr/bin/python3 "$here/run_peer.py" "$peer" "$H" "$B" "$warmup" "$iters" 2 "$out/torch.jsonl"
     echo "# done H=$H B=$B" >&2
   done
@@ -69,15 +70,15 @@ P = [json.loads(l) for l in open(f'{out}/torch.jsonl')]
 busy = []
 def disturbed(r):
     return r['foreign_cpu_s'] > max(0.3, 0.05 * r.get('wall_s', 0) * 2)
-print('| H | B | suhmo ms | torch ms | ratio | suhmo GFLOP/s | % peak | RSS suhmo / torch MB | suhmo tape / packed weights MB | allocs/iter | foreign CPU s (suhmo / torch) |')
-print('|---|---|---|---|---|---|---|---|---|---|---|')
+print('| H | B | suhmo ms | torch ms | ratio | suhmo GFLOP/s | % peak | RSS suhmo / torch MB | suhmo tape / packed weights MB | allocs/iter | gemm | foreign CPU s (suhmo / torch) |')
+print('|---|---|---|---|---|---|---|---|---|---|---|---|')
 for s, p in zip(S, P):
     for r, who in ((s, 'suhmo'), (p, 'torch')):
         if disturbed(r): busy.append(f"{who} H={r['H']} B={r['B']} foreign {r['foreign_cpu_s']} s")
     print(f"| {s['H']:.0f} | {s['B']:.0f} | {s['median_ms']:.1f} | {p['median_ms']:.1f} | {s['median_ms'] / p['median_ms']:.3f} | "
           f"{s['gemm_gflops']:.1f} | {100 * s['peak_share']:.1f} | {s['peak_rss_mb']:.0f} / {p['peak_rss_mb']:.0f} | "
-          f"{s.get('tape_reserved_mb', float('nan')):.0f} / {s.get('packed_operands_mb', float('nan')):.0f} | "
-          f"{s['heap_allocs_per_iter']:.1f} | {s['foreign_cpu_s']:.2f} / {p['foreign_cpu_s']:.2f} |")
+          f"{s.get('tape_reserved_mb', float('nan')):.0f} / {s.get('packed_operands_mb', float('nan')) + s.get('onednn_packed_weights_mb', 0):.0f} | "
+          f"{s['heap_allocs_per_iter']:.1f} | {s.get('gemm_backend', 'eigen')} | {s['foreign_cpu_s']:.2f} / {p['foreign_cpu_s']:.2f} |")
 try:
     G = [json.loads(l) for l in open(f'{out}/generate.jsonl')]
     print('\n| generator | faces | face-frames/s | us/step | last/first 100-frame bucket (or T1000/T100) |')

@@ -34,9 +34,14 @@ MLP::MLP(ParamStore& store, const std::string& name, const std::vector<Index>& w
 
 Var MLP::operator()(Var x) {
   for (std::size_t i = 0; i < linears_.size(); ++i) {
+    const bool hidden = i + 1 < linears_.size();
+    if (hidden && norms_.empty()) {
+      x = linears_[i].with_leaky_relu(x, act_.slope);
+      continue;
+    }
     x = linears_[i](x);
-    if (i + 1 < linears_.size()) {
-      if (!norms_.empty()) x = norms_[i](x);
+    if (hidden) {
+      x = norms_[i](x);
       x = act_(x);
     }
   }

@@ -51,6 +51,12 @@ Var Linear::operator()(Var x) {
   return options_.bias ? ad::linear(x, effective_weight(), bias_.var()) : ad::matmul_nt(x, effective_weight());
 }
 
+Var Linear::with_leaky_relu(Var x, Real slope) {
+  if (!options_.bias || !(slope >= Real(0))) return ad::leaky_relu((*this)(x), slope);
+  SUHMO_CHECK_SHAPE(x.cols() == in_, "Linear", name() + " expects " + std::to_string(in_) + " input columns, got " + ad::shape_str(x));
+  return ad::linear_leaky_relu(x, effective_weight(), bias_.var(), slope);
+}
+
 Var spectral_normalize(Var w, const Real* u, const Real* v) {
   ConstMatMap U(u, 1, w.rows()), V(v, 1, w.cols());
   const Real sigma = (U * w.val() * V.transpose())(0, 0);

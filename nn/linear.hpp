@@ -21,6 +21,9 @@ class Linear : public Module {
 
   /// x (N,in) -> (N,out).
   Var operator()(Var x);
+  /// leaky_relu(this(x), slope) as one node when the layer has a bias and slope >= 0
+  /// (ad::linear_leaky_relu: no pre-activation kept), else as the two ops.
+  Var with_leaky_relu(Var x, Real slope);
 
   /// The weight actually applied (spectrally normalised when enabled).
   Var effective_weight();

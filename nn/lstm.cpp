@@ -18,9 +18,13 @@ using Arr = Eigen::Map<Eigen::Array<Real, Eigen::Dynamic, 1>>;
 using ConstArr = Eigen::Map<const Eigen::Array<Real, Eigen::Dynamic, 1>>;
 using ad::kParallelElements;
 
-/// The (T*B, 4H) gate-gradient block of an lstm_sequence backward. One per thread, shared by every
-/// sequence (each backward is done with it before the next starts), so a step does not keep one
-/// such block per sequence on the tape; it grows to the longest sequence seen and stays.
+/// Rows (steps x batch) of gate gradients an lstm_sequence backward holds at once: enough for its
+/// weight-gradient products to run at full speed, a fifth of a 40-step, B=120 sequence.
+constexpr Index kGateGradientRows = 1024;
+
+/// The gate-gradient block of an lstm_sequence backward: (chunk steps * B, 4H). One per thread,
+/// shared by every sequence (each backward is done with it before the next starts), so a step does
+/// not keep one such block per sequence on the tape; it grows to the largest chunk seen and stays.
 Real* sequence_gate_gradients(std::size_t size) {
   thread_local std::vector<Real> block;
   if (block.size() < size) block.resize(size);
@@ -155,43 +159,51 @@ Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
   Real* dhc = tp.scratch(2 * B * H);  // running dh, dc of the step being undone
   return ad::make_op("lstm_sequence", out, {x, w_ih, bias, state, w_hh},
                      [x, w_ih, bias, state, w_hh, T, B, H, hs, cs, act, tanh_c, dhc](const ad::Node& n) {
-    Real* dgates = sequence_gate_gradients(static_cast<std::size_t>(T * B * 4 * H));
+    // The steps are undone in chunks of about kGateGradientRows rows: each chunk's gate gradients
+    // feed its share of dx, dW_ih, db and dW_hh at once, so the block holds one chunk, not all T steps.
+    const Index chunk_steps = std::clamp<Index>(kGateGradientRows / B, 1, T);
+    Real* dgates = sequence_gate_gradients(static_cast<std::size_t>(chunk_steps * B * 4 * H));
     Real* dh = dhc;
     Real* dc = dhc + B * H;
     for (Index b = 0; b < B; ++b) {
       std::copy(n.grad + b * 2 * H, n.grad + b * 2 * H + H, dh + b * H);
       std::copy(n.grad + b * 2 * H + H, n.grad + (b + 1) * 2 * H, dc + b * H);
     }
-    for (Index t = T - 1; t >= 0; --t) {
-      const Real* at = act + t * B * 4 * H;
-      const Real* tct = tanh_c + t * B * H;
-      const Real* cpt = cs + t * B * H;
-      Real* dgt = dgates + t * B * 4 * H;
-      ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
-        const Real* a = at + b * 4 * H;
-        ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tct + b * H, H), cp(cpt + b * H, H);
-        Arr dhb(dh + b * H, H), dcb(dc + b * H, H);
-        Real* d = dgt + b * 4 * H;
-        Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
-        dcb += dhb * o * (Real(1) - tc * tc);  // dc of this step's c
-        di = dcb * g * i * (Real(1) - i);
-        df = dcb * cp * f * (Real(1) - f);
-        dgg = dcb * i * (Real(1) - g * g);
-        dout = dhb * tc * o * (Real(1) - o);
-        dcb *= f;  // -> dc of the previous step's c
-      });
-      // dh of the previous step: dgates_t W_hh (its h fed only this step's gates).
-      if (t > 0 || state.requires_grad())
-        ad::gemm({dgt, B, 4 * H, 4 * H, false}, ad::operand(w_hh.val()), dh, H, false);
+    for (Index t1 = T; t1 > 0; t1 -= chunk_steps) {
+      const Index t0 = std::max<Index>(0, t1 - chunk_steps);
+      for (Index t = t1 - 1; t >= t0; --t) {
+        const Real* at = act + t * B * 4 * H;
+        const Real* tct = tanh_c + t * B * H;
+        const Real* cpt = cs + t * B * H;
+        Real* dgt = dgates + (t - t0) * B * 4 * H;
+        ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
+          const Real* a = at + b * 4 * H;
+          ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tct + b * H, H), cp(cpt + b * H, H);
+          Arr dhb(dh + b * H, H), dcb(dc + b * H, H);
+          Real* d = dgt + b * 4 * H;
+          Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
+          dcb += dhb * o * (Real(1) - tc * tc);  // dc of this step's c
+          di = dcb * g * i * (Real(1) - i);
+          df = dcb * cp * f * (Real(1) - f);
+          dgg = dcb * i * (Real(1) - g * g);
+          dout = dhb * tc * o * (Real(1) - o);
+          dcb *= f;  // -> dc of the previous step's c
+        });
+        // dh of the previous step: dgates_t W_hh (its h fed only this step's gates).
+        if (t > 0 || state.requires_grad())
+          ad::gemm({dgt, B, 4 * H, 4 * H, false}, ad::operand(w_hh.val()), dh, H, false);
+      }
+      // The chunk's dgates is d(x_t W_ih^T + b + h W_hh^T) for its steps t0..t1-1 at once.
+      const Index rows = (t1 - t0) * B, first = t0 * B;
+      if (x.requires_grad())
+        ad::gemm({dgates, rows, 4 * H, 4 * H, false}, ad::operand(w_ih.val()), x.grad().data() + first * x.cols(), x.cols(), true);
+      // The weight gradients now, not deferred: the block is reused by the next chunk.
+      const ad::GemmOperand gates_t{dgates, rows, 4 * H, 4 * H, true};
+      if (w_ih.requires_grad())
+        ad::gemm(gates_t, {x.val().data() + first * x.cols(), rows, x.cols(), x.cols(), false}, w_ih.grad(), true);
+      if (bias.requires_grad()) bias.grad() += MatMap(dgates, rows, 4 * H).colwise().sum();
+      if (w_hh.requires_grad()) ad::gemm(gates_t, {hs + first * H, rows, H, H, false}, w_hh.grad(), true);
     }
-    // dgates is d(x_t W_ih^T + b + h W_hh^T) for every step at once.
-    if (x.requires_grad()) ad::gemm({dgates, T * B, 4 * H, 4 * H, false}, ad::operand(w_ih.val()), x.grad(), true);
-    // The weight gradients now, not deferred: each is already one GEMM over T*B rows, and the
-    // block is reused by the next sequence's backward.
-    const ad::GemmOperand gates_t{dgates, T * B, 4 * H, 4 * H, true};
-    if (w_ih.requires_grad()) ad::gemm(gates_t, ad::operand(x.val()), w_ih.grad(), true);
-    if (bias.requires_grad()) bias.grad() += MatMap(dgates, T * B, 4 * H).colwise().sum();
-    if (w_hh.requires_grad()) ad::gemm(gates_t, {hs, T * B, H, H, false}, w_hh.grad(), true);
     if (state.requires_grad()) {
       Real* sg = state.grad().data();
       for (Index b = 0; b < B; ++b) {

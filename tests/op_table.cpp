@@ -65,6 +65,7 @@ const std::vector<OpRow>& op_table() {
       {"matmul_nt", {{3, 4}, {5, 4}}, {}, [](auto& x) { return matmul_nt(x[0], x[1]); }},
       {"matmul_tn", {{4, 3}, {4, 5}}, {}, [](auto& x) { return matmul_tn(x[0], x[1]); }},
       {"linear", {{3, 4}, {5, 4}, {1, 5}}, {}, [](auto& x) { return linear(x[0], x[1], x[2]); }},
+      {"linear_leaky_relu", {{3, 4}, {5, 4}, {1, 5}}, {}, [](auto& x) { return linear_leaky_relu(x[0], x[1], x[2], 0.2); }},
       {"add", {{3, 4}, {3, 4}}, {}, [](auto& x) { return add(x[0], x[1]); }},
       {"sub", {{3, 4}, {3, 4}}, {}, [](auto& x) { return sub(x[0], x[1]); }},
       {"mul", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mul(x[0], x[1]); }},

@@ -1,5 +1,7 @@
 // Layers: gradient checks of every nn layer on tiny sizes, the fused LSTM cell against its
 // composite of primitive ops, and the KV cache against full recomputation.
+#include <utility>
+
 #include "nn/attention.hpp"
 #include "nn/layers.hpp"
 #include "nn/lstm.hpp"
@@ -99,7 +101,11 @@ TEST_CASE("the fused LSTM cell equals its composite of primitive ops", "[layers]
 
 TEST_CASE("the fused LSTM sequence from a zero state (step 0 skips W_hh) equals stepping the cell", "[layers]") {
   std::mt19937_64 rng(13);
-  const Index T = 4, B = 3, I = 2, H = 5;
+  // B = 300: the backward undoes the 5 steps in chunks (3 steps, then 2) of about 1024 rows.
+  const auto sizes = GENERATE(std::pair<Index, Index>{4, 3}, std::pair<Index, Index>{5, 300});
+  const Index T = sizes.first, B = sizes.second;
+  const Index I = 2, H = 5;
+  INFO("T " << T << " B " << B);
   ParamStore store;
   nn::LSTM lstm(store, "lstm", I, H, rng);
   Mat x = test::randn(T * B, I, rng), R = test::randn(B, 2 * H, rng);
