@@ -30,74 +30,27 @@ Real* sequence_gate_gradients(std::size_t size) {
   if (block.size() < size) block.resize(size);
   return block.data();
 }
-}  // namespace
-
-Var lstm_cell(Var x_proj, Var state, Var w_hh) {
-  const Index B = state.rows(), H = w_hh.cols();
-  SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_cell",
-                  "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
-  SUHMO_CHECK_SHAPE(x_proj.rows() == B && x_proj.cols() == 4 * H, "lstm_cell",
-                  "input projection " + ad::shape_str(x_proj) + " must be " + ad::shape_str(B, 4 * H));
-  ad::Tape& tp = ad::tape();
-  MatMap out = tp.new_value(B, 2 * H);
-  MatMap act(tp.scratch(B * 4 * H), B, 4 * H);  // gate activations [i f g o], kept for backward
-  MatMap tanh_c(tp.scratch(B * H), B, H);
-  Strided h_prev(state.val().data(), B, H, Eigen::OuterStride<>(2 * H));
-
-  act = x_proj.val();
-  ad::gemm(ad::operand(h_prev), ad::operand(w_hh.val(), true), act, true);
-  const Real* sv = state.val().data();
-  // Rows go parallel only when there is enough work to pay for waking the OpenMP team.
+/// One step's backward, row by row: from the output gradient [dh' | dc'] (stride 2H), the gate
+/// activations and tanh(c'), writes the gate gradients [di df dg do] (B,4H) and, when the state
+/// needs a gradient, adds dc f to its c part (stride 2H). Formulas: lstm_cell's doc comment.
+void cell_backward(Index B, Index H, const Real* act, const Real* tanh_c, const Real* state, Real* state_grad,
+                   const Real* out_grad, Real* dgates) {
   ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
-    Real* a = act.row(b).data();
-    Arr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H);
-    Arr h(out.row(b).data(), H), c(out.row(b).data() + H, H), tc(tanh_c.row(b).data(), H);
-    ConstArr cp(sv + b * 2 * H + H, H);
-    // Vectorised (Eigen's SIMD exp / tanh): sigmoid(x) = 1 / (1 + e^-x).
-    i = (Real(1) + (-i).exp()).inverse();
-    f = (Real(1) + (-f).exp()).inverse();
-    o = (Real(1) + (-o).exp()).inverse();
-    g = g.tanh();
-    c = f * cp + i * g;
-    tc = c.tanh();
-    h = o * tc;
-  });
-  // Backward workspace, allocated with the step (its dW_hh product is deferred to the end of the
-  // sweep, so it must outlive the backward call); none when no gradient will flow.
-  const Var inputs[] = {x_proj, state, w_hh};
-  Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
-  return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
-    const Index B = act.rows(), H = act.cols() / 4;
-    MatMap dg(dgates, B, 4 * H);
-    const Real* sv = state.val().data();
-    Real* sg = state.requires_grad() ? state.grad().data() : nullptr;
-    const Real* ng = n.grad;
-    ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
-      const Real* a = act.row(b).data();
-      ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tanh_c.row(b).data(), H);
-      ConstArr dh(ng + b * 2 * H, H), dc_out(ng + b * 2 * H + H, H), cp(sv + b * 2 * H + H, H);
-      Real* d = dg.row(b).data();
-      Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
-      // dc = dc' + dh' o (1 - tanh^2 c'), kept in the d_o block until that block is written.
-      dout = dc_out + dh * o * (Real(1) - tc * tc);
-      di = dout * g * i * (Real(1) - i);
-      df = dout * cp * f * (Real(1) - f);
-      dgg = dout * i * (Real(1) - g * g);
-      if (sg != nullptr) Arr(sg + b * 2 * H + H, H) += dout * f;  // dc_prev += dc f
-      dout = dh * tc * o * (Real(1) - o);
-    });
-    if (x_proj.requires_grad()) x_proj.grad() += dg;
-    // dW_hh += dgates^T h_prev: deferred, one GEMM over all steps of the sequence.
-    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, sv, 2 * H, B);
-    if (sg != nullptr) {
-      StridedMut dh_prev(sg, B, H, Eigen::OuterStride<>(2 * H));
-      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
-    }
+    const Real* a = act + b * 4 * H;
+    ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tanh_c + b * H, H);
+    ConstArr dh(out_grad + b * 2 * H, H), dc_out(out_grad + b * 2 * H + H, H), cp(state + b * 2 * H + H, H);
+    Real* d = dgates + b * 4 * H;
+    Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
+    // dc = dc' + dh' o (1 - tanh^2 c'), kept in the d_o block until that block is written.
+    dout = dc_out + dh * o * (Real(1) - tc * tc);
+    di = dout * g * i * (Real(1) - i);
+    df = dout * cp * f * (Real(1) - f);
+    dgg = dout * i * (Real(1) - g * g);
+    if (state_grad != nullptr) Arr(state_grad + b * 2 * H + H, H) += dout * f;  // dc_prev += dc f
+    dout = dh * tc * o * (Real(1) - o);
   });
 }
-SUHMO_REGISTER_OP("lstm_cell");
 
-namespace {
 /// One step's gate activations in place and the new state: a (B,4H) pre-activations -> [i f g o];
 /// c_prev rows at cp (stride cps); writes h (stride hs), c (stride cs) and tanh(c) (stride H).
 void cell_forward(Index B, Index H, Real* act, const Real* cp, Index cps, Real* h, Index hs, Real* c, Index cs, Real* tanh_c) {
@@ -116,6 +69,78 @@ void cell_forward(Index B, Index H, Real* act, const Real* cp, Index cps, Real* 
   });
 }
 }  // namespace
+
+Var lstm_cell(Var x_proj, Var state, Var w_hh) {
+  const Index B = state.rows(), H = w_hh.cols();
+  SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_cell",
+                  "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
+  SUHMO_CHECK_SHAPE(x_proj.rows() == B && x_proj.cols() == 4 * H, "lstm_cell",
+                  "input projection " + ad::shape_str(x_proj) + " must be " + ad::shape_str(B, 4 * H));
+  ad::Tape& tp = ad::tape();
+  MatMap out = tp.new_value(B, 2 * H);
+  MatMap act(tp.scratch(B * 4 * H), B, 4 * H);  // gate activations [i f g o], kept for backward
+  MatMap tanh_c(tp.scratch(B * H), B, H);
+  Strided h_prev(state.val().data(), B, H, Eigen::OuterStride<>(2 * H));
+
+  act = x_proj.val();
+  ad::gemm(ad::operand(h_prev), ad::operand(w_hh.val(), true), act, true);
+  cell_forward(B, H, act.data(), state.val().data() + H, 2 * H, out.data(), 2 * H, out.data() + H, 2 * H, tanh_c.data());
+  // Backward workspace, allocated with the step (its dW_hh product is deferred to the end of the
+  // sweep, so it must outlive the backward call); none when no gradient will flow.
+  const Var inputs[] = {x_proj, state, w_hh};
+  Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
+  return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
+    const Index B = act.rows(), H = act.cols() / 4;
+    MatMap dg(dgates, B, 4 * H);
+    cell_backward(B, H, act.data(), tanh_c.data(), state.val().data(), state.requires_grad() ? state.grad().data() : nullptr, n.grad, dgates);
+    if (x_proj.requires_grad()) x_proj.grad() += dg;
+    // dW_hh += dgates^T h_prev: deferred, one GEMM over all steps of the sequence.
+    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, state.val().data(), 2 * H, B);
+    if (state.requires_grad()) {
+      StridedMut dh_prev(state.grad().data(), B, H, Eigen::OuterStride<>(2 * H));
+      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
+    }
+  });
+}
+SUHMO_REGISTER_OP("lstm_cell");
+
+Var lstm_step(Var x, Var w_ih, Var bias, Var state, Var w_hh) {
+  const Index B = state.rows(), H = w_hh.cols();
+  SUHMO_CHECK_SHAPE(state.cols() == 2 * H && w_hh.rows() == 4 * H, "lstm_step",
+                    "state " + ad::shape_str(state) + " must be (B,2H) and W_hh " + ad::shape_str(w_hh) + " (4H,H)");
+  SUHMO_CHECK_SHAPE(x.rows() == B && w_ih.rows() == 4 * H && w_ih.cols() == x.cols() && bias.rows() == 1 && bias.cols() == 4 * H,
+                    "lstm_step",
+                    "input " + ad::shape_str(x) + ", W_ih " + ad::shape_str(w_ih) + " and bias " + ad::shape_str(bias) +
+                        " must be (B,I), (4H,I) and (1,4H) with B=" + std::to_string(B) + ", H=" + std::to_string(H));
+  ad::Tape& tp = ad::tape();
+  MatMap out = tp.new_value(B, 2 * H);
+  MatMap act(tp.scratch(B * 4 * H), B, 4 * H);  // pre-activations, then the gate activations
+  MatMap tanh_c(tp.scratch(B * H), B, H);
+  Strided h_prev(state.val().data(), B, H, Eigen::OuterStride<>(2 * H));
+  act.rowwise() = bias.val().row(0);
+  ad::gemm(ad::operand(x.val()), ad::operand(w_ih.val(), true), act, true);
+  ad::gemm(ad::operand(h_prev), ad::operand(w_hh.val(), true), act, true);
+  cell_forward(B, H, act.data(), state.val().data() + H, 2 * H, out.data(), 2 * H, out.data() + H, 2 * H, tanh_c.data());
+  // The gate gradients outlive the backward call: both weight gradients are deferred.
+  const Var inputs[] = {x, w_ih, bias, state, w_hh};
+  Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
+  return ad::make_op("lstm_step", out, {x, w_ih, bias, state, w_hh},
+                     [x, w_ih, bias, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
+    const Index B = act.rows(), H = act.cols() / 4;
+    MatMap dg(dgates, B, 4 * H);
+    cell_backward(B, H, act.data(), tanh_c.data(), state.val().data(), state.requires_grad() ? state.grad().data() : nullptr, n.grad, dgates);
+    if (x.requires_grad()) ad::gemm(ad::operand(dg), ad::operand(w_ih.val()), x.grad(), true);
+    if (w_ih.requires_grad()) ad::tape().accumulate_weight_grad(w_ih, dgates, 4 * H, x.val().data(), x.cols(), B);
+    if (bias.requires_grad()) bias.grad() += dg.colwise().sum();
+    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, state.val().data(), 2 * H, B);
+    if (state.requires_grad()) {
+      StridedMut dh_prev(state.grad().data(), B, H, Eigen::OuterStride<>(2 * H));
+      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
+    }
+  });
+}
+SUHMO_REGISTER_OP("lstm_step");
+
 
 Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
   const Index B = state.rows(), H = w_hh.cols();
@@ -234,6 +259,11 @@ Var LSTM::project_input(Var x) {
 }
 
 Var LSTM::step_projected(Var x_proj, Var state) { return lstm_cell(x_proj, state, w_hh_.var()); }
+
+Var LSTM::step(Var x, Var state) {
+  SUHMO_CHECK_SHAPE(x.cols() == input_, "LSTM", name() + " expects " + std::to_string(input_) + " input columns, got " + ad::shape_str(x));
+  return lstm_step(x, w_ih_.var(), ad::add(b_ih_.var(), b_hh_.var()), state, w_hh_.var());
+}
 
 Var LSTM::run(Var x, Index steps, Var state) {
   SUHMO_CHECK_SHAPE(steps > 0 && x.rows() % steps == 0, "LSTM::run",

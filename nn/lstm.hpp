@@ -20,6 +20,12 @@ namespace nn {
 /// x_proj (B,4H), state (B,2H), w_hh (4H,H).
 Var lstm_cell(Var x_proj, Var state, Var w_hh);
 
+/// lstm_cell(x W_ih^T + bias, state, w_hh) in one node: the projection goes straight into the gate
+/// buffer, so there is no (B,4H) projection node (value and gradient). Backward as lstm_cell's,
+/// then dx += G W_ih, dW_ih += G^T x (deferred like dW_hh), dbias += column sums of G.
+/// x (B,I), w_ih (4H,I), bias (1,4H), state (B,2H), w_hh (4H,H) -> (B,2H).
+Var lstm_step(Var x, Var w_ih, Var bias, Var state, Var w_hh);
+
 /// A whole sequence of fused LSTM steps in one node, the input projection included:
 ///   x (T*B,I) time-major (rows t*B..t*B+B-1 are step t), w_ih (4H,I), bias (1,4H), state (B,2H),
 ///   w_hh (4H,H) -> the final [h | c] (B,2H).
@@ -47,8 +53,8 @@ class LSTM : public Module {
   Var project_input(Var x);
   /// One step from an input projection: returns the new [h | c] (B,2H).
   Var step_projected(Var x_proj, Var state);
-  /// One step from the raw input x (B,in).
-  Var step(Var x, Var state) { return step_projected(project_input(x), state); }
+  /// One step from the raw input x (B,in): lstm_step, the projection inside the step's node.
+  Var step(Var x, Var state);
 
   /// Runs over a time-major sequence x (T*B, in) (rows t*B .. t*B+B-1 are time t) from `state`
   /// (B,2H); returns the final [h | c].

@@ -107,6 +107,8 @@ const std::vector<OpRow>& op_table() {
       {"mse", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mse(x[0], x[1]); }},
       // nn/ ops
       {"lstm_cell", {{2, 12}, {2, 6}, {12, 3}}, {}, [](auto& x) { return nn::lstm_cell(x[0], x[1], x[2]); }},
+      {"lstm_step", {{2, 4}, {12, 4}, {1, 12}, {2, 6}, {12, 3}}, {},
+       [](auto& x) { return nn::lstm_step(x[0], x[1], x[2], x[3], x[4]); }},
       {"lstm_sequence", {{6, 2}, {12, 2}, {1, 12}, {2, 6}, {12, 3}}, {},
        [](auto& x) { return nn::lstm_sequence(x[0], x[1], x[2], x[3], x[4], 3); }},
       {"spectral_normalize", {{3, 4}}, {}, [](auto& x) { return nn::spectral_normalize(x[0], kSpectralU, kSpectralV); }},
