@@ -290,8 +290,7 @@ void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool a
   if (B.op_rows() != k) throw std::invalid_argument("gemm: inner sizes differ");
   const double flops = 2.0 * static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
   const bool nested = omp_in_parallel();
-  static const double tune_min = std::getenv("TUNE_MIN") ? std::atof(std::getenv("TUNE_MIN")) : kOnednnMinFlops;
-  if (!nested && flops >= tune_min && std::min({m, n, k}) >= kOnednnMinExtent && onednn_gemm(A, B, c, ldc, accumulate, alpha))
+  if (!nested && flops >= kOnednnMinFlops && std::min({m, n, k}) >= kOnednnMinExtent && onednn_gemm(A, B, c, ldc, accumulate, alpha))
     return;
   if (!accumulate)
     for (Index i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, Real(0));

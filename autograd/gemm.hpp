@@ -10,7 +10,7 @@
 //    parallel region, run on the calling thread.
 // The kernels are Eigen's (gebp with its packing routines), so results are the same as Eigen's
 // single-threaded product to rounding; in the float32 build the large products go to oneDNN
-// instead (gemm_onednn.hpp), which is about 1.7x faster on them.
+// instead (gemm_onednn.hpp), whose kernels are about 1.7x faster on large shapes here.
 #pragma once
 
 #include <cstdint>
@@ -62,6 +62,9 @@ inline constexpr Index kOnednnMinExtent = 8;
 /// weight once instead of 40 times, forward and backward. Packing is a pure copy, so results are
 /// those of the unpacked product (same kernel; the sums over k split at the same block edges when
 /// the blocking agrees, and otherwise differ by rounding only).
+///
+/// In the float32 build with oneDNN the same products keep their operand in the layout oneDNN's
+/// kernel asks for instead (gemm_onednn.hpp), under the same rules.
 ///
 /// The promise is checked where it can be: nn::Adam::step throws when a scope covers its store.
 /// Writing to the memory by other means inside the scope gives stale products. Scopes nest; the
