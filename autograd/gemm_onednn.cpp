@@ -136,23 +136,20 @@ class ProductCache {
     // As on the Eigen path: thin products whose B is declared constant keep B in the kernel's layout.
     const bool reusable = scope != 0 && key.m <= kThinProductRows &&
                           declared_constant(B.data, static_cast<std::size_t>((B.rows - 1) * B.stride + B.cols));
-    key.b_packed = reusable;
-    Product* p = product(key);
-    if (reusable && !p->primitive) {  // no kernel for the blocked layout: try B's own strides
+    if (reusable) {
+      key.b_packed = true;
+      Product& packed = product(key);
+      // No copy on B's first use in the scope, or when oneDNN has no kernel for a blocked B.
+      if (packed.primitive)
+        if (const float* b = packed_weight(B, packed, scope)) {
+          execute(packed, A.data, b, c);
+          return true;
+        }
       key.b_packed = false;
-      p = product(key);
     }
-    if (!p->primitive) return false;
-    const float* b_data = B.data;
-    if (key.b_packed) b_data = packed_weight(B, *p, scope);
-    if (b_data == nullptr) {  // first use in this scope: not worth a copy yet
-      key.b_packed = false;
-      p = product(key);
-      if (!p->primitive) return false;
-      b_data = B.data;
-    }
-    if (p->scratch_bytes > scratch_bytes_) grow_scratch(p->scratch_bytes);
-    execute(*p, A.data, b_data, c);
+    Product& plain = product(key);
+    if (!plain.primitive) return false;
+    execute(plain, A.data, B.data, c);
     return true;
   }
 
@@ -164,13 +161,14 @@ class ProductCache {
   }
 
  private:
-  Product* product(const ProductKey& key) {
+  Product& product(const ProductKey& key) {
     auto it = products_.find(key);
     if (it == products_.end()) it = products_.emplace(key, create(key)).first;
-    return &it->second;
+    return it->second;
   }
 
   void execute(Product& p, const float* a, const float* b, float* c) {
+    if (p.scratch_bytes > scratch_bytes_) grow_scratch(p.scratch_bytes);
     check(dnnl_memory_set_data_handle(p.a, const_cast<float*>(a)), "set_data_handle");
     check(dnnl_memory_set_data_handle(p.b, const_cast<float*>(b)), "set_data_handle");
     check(dnnl_memory_set_data_handle(p.c, c), "set_data_handle");

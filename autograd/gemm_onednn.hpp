@@ -28,6 +28,18 @@ GemmBackend gemm_backend();
 /// Chooses the back end (benchmarks' A/B runs); asking for onednn where it is not compiled in
 /// throws std::invalid_argument.
 void set_gemm_backend(GemmBackend backend);
+/// RAII: the back end set for a scope, the previous one restored on exit (tests).
+class GemmBackendScope {
+ public:
+  explicit GemmBackendScope(GemmBackend backend) : saved_(gemm_backend()) { set_gemm_backend(backend); }
+  ~GemmBackendScope() { set_gemm_backend(saved_); }
+  GemmBackendScope(const GemmBackendScope&) = delete;
+  GemmBackendScope& operator=(const GemmBackendScope&) = delete;
+
+ private:
+  GemmBackend saved_;
+};
+
 /// True when this build can run products through oneDNN.
 bool onednn_available();
 

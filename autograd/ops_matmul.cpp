@@ -1,4 +1,4 @@
-// Matrix products. Eigen's GEMM does the work (and its OpenMP threads under -fopenmp); the
+// Matrix products. ad::gemm does the work (Eigen's or oneDNN's kernels, autograd/gemm.hpp); the
 // backward passes are two more GEMMs, accumulated straight into the input gradients.
 #include <stdexcept>
 #include <string>

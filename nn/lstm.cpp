@@ -68,6 +68,21 @@ void cell_forward(Index B, Index H, Real* act, const Real* cp, Index cps, Real* 
     hh = o * tc;
   });
 }
+/// The part of a step's backward that lstm_cell and lstm_step share: the gate gradients G (into
+/// `dgates`, returned as a (B,4H) view), dW_hh += G^T h_prev (deferred, one GEMM over all steps)
+/// and d[state] (dh += G W_hh, dc += dc f).
+MatMap recurrent_backward(const ad::Node& n, const MatMap& act, const MatMap& tanh_c, Real* dgates, Var state, Var w_hh) {
+  const Index B = act.rows(), H = act.cols() / 4;
+  Real* state_grad = state.requires_grad() ? state.grad().data() : nullptr;
+  cell_backward(B, H, act.data(), tanh_c.data(), state.val().data(), state_grad, n.grad, dgates);
+  MatMap dg(dgates, B, 4 * H);
+  if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, state.val().data(), 2 * H, B);
+  if (state_grad != nullptr) {
+    StridedMut dh_prev(state_grad, B, H, Eigen::OuterStride<>(2 * H));
+    ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
+  }
+  return dg;
+}
 }  // namespace
 
 Var lstm_cell(Var x_proj, Var state, Var w_hh) {
@@ -90,16 +105,8 @@ Var lstm_cell(Var x_proj, Var state, Var w_hh) {
   const Var inputs[] = {x_proj, state, w_hh};
   Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
   return ad::make_op("lstm_cell", out, {x_proj, state, w_hh}, [x_proj, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
-    const Index B = act.rows(), H = act.cols() / 4;
-    MatMap dg(dgates, B, 4 * H);
-    cell_backward(B, H, act.data(), tanh_c.data(), state.val().data(), state.requires_grad() ? state.grad().data() : nullptr, n.grad, dgates);
+    MatMap dg = recurrent_backward(n, act, tanh_c, dgates, state, w_hh);
     if (x_proj.requires_grad()) x_proj.grad() += dg;
-    // dW_hh += dgates^T h_prev: deferred, one GEMM over all steps of the sequence.
-    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, state.val().data(), 2 * H, B);
-    if (state.requires_grad()) {
-      StridedMut dh_prev(state.grad().data(), B, H, Eigen::OuterStride<>(2 * H));
-      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
-    }
   });
 }
 SUHMO_REGISTER_OP("lstm_cell");
@@ -126,21 +133,13 @@ Var lstm_step(Var x, Var w_ih, Var bias, Var state, Var w_hh) {
   Real* dgates = tp.records_backward(inputs) ? tp.scratch(B * 4 * H) : nullptr;
   return ad::make_op("lstm_step", out, {x, w_ih, bias, state, w_hh},
                      [x, w_ih, bias, state, w_hh, act, tanh_c, dgates](const ad::Node& n) {
-    const Index B = act.rows(), H = act.cols() / 4;
-    MatMap dg(dgates, B, 4 * H);
-    cell_backward(B, H, act.data(), tanh_c.data(), state.val().data(), state.requires_grad() ? state.grad().data() : nullptr, n.grad, dgates);
+    MatMap dg = recurrent_backward(n, act, tanh_c, dgates, state, w_hh);
     if (x.requires_grad()) ad::gemm(ad::operand(dg), ad::operand(w_ih.val()), x.grad(), true);
-    if (w_ih.requires_grad()) ad::tape().accumulate_weight_grad(w_ih, dgates, 4 * H, x.val().data(), x.cols(), B);
+    if (w_ih.requires_grad()) ad::tape().accumulate_weight_grad(w_ih, dgates, dg.cols(), x.val().data(), x.cols(), dg.rows());
     if (bias.requires_grad()) bias.grad() += dg.colwise().sum();
-    if (w_hh.requires_grad()) ad::tape().accumulate_weight_grad(w_hh, dgates, 4 * H, state.val().data(), 2 * H, B);
-    if (state.requires_grad()) {
-      StridedMut dh_prev(state.grad().data(), B, H, Eigen::OuterStride<>(2 * H));
-      ad::gemm(ad::operand(dg), ad::operand(w_hh.val()), dh_prev, true);
-    }
   });
 }
 SUHMO_REGISTER_OP("lstm_step");
-
 
 Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
   const Index B = state.rows(), H = w_hh.cols();

@@ -166,16 +166,11 @@ TEST_CASE("the allocation counter counts new, new[], aligned new and malloc", "[
 }
 
 namespace {
-/// The counts below are the engine's and the models' own: products run on Eigen. oneDNN's
-/// per-product blocks (the default back end for large products) are bounded in test_gemm_onednn.cpp.
-struct EigenProducts {
-  ad::GemmBackend saved = ad::gemm_backend();
-  EigenProducts() { ad::set_gemm_backend(ad::GemmBackend::eigen); }
-  ~EigenProducts() { ad::set_gemm_backend(saved); }
-};
+// The counts below are the engine's and the models' own: products run on Eigen. oneDNN's
+// per-product blocks (the default back end for large products) are bounded in test_gemm_onednn.cpp.
 
 StepCounts lstm_step_counts() {
-  EigenProducts eigen;
+  ad::GemmBackendScope eigen(ad::GemmBackend::eigen);
   TinyLstmModel model;
   double first = model.step();
   StepCounts c = measure([&] { model.step(); }, 3, 5);
@@ -185,7 +180,7 @@ StepCounts lstm_step_counts() {
   return c;
 }
 StepCounts trainer_step_counts(models::Variant variant) {
-  EigenProducts eigen;
+  ad::GemmBackendScope eigen(ad::GemmBackend::eigen);
   auto trainer = tiny_trainer(variant);
   StepCounts c = measure([&] { REQUIRE(trainer->step().finite()); }, 20, 10);
   ad::tape().clear();

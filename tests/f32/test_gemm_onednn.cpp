@@ -36,16 +36,6 @@ double rel_error(const Mat& got, const Mat64& want) {
 /// k up to a few thousand and still catches any wrong element, stride or transposition.
 constexpr double kTolerance = 2e-5;
 
-/// Runs the body with the back end set, restoring the default afterwards.
-class Backend {
- public:
-  explicit Backend(GemmBackend b) : saved_(gemm_backend()) { set_gemm_backend(b); }
-  ~Backend() { set_gemm_backend(saved_); }
-
- private:
-  GemmBackend saved_;
-};
-
 }  // namespace
 
 TEST_CASE("oneDNN is the float32 build's default back end", "[gemm][onednn]") {
@@ -153,7 +143,7 @@ TEST_CASE("with the Eigen back end chosen, and for small or nested products, one
   Mat a = random_mat(200, 300, rng), b = random_mat(300, 400, rng), c(200, 400);
   const Mat64 want = a.cast<double>() * b.cast<double>();
   {
-    Backend eigen(GemmBackend::eigen);
+    GemmBackendScope eigen(GemmBackend::eigen);
     const std::size_t before = onednn_primitive_count();
     gemm(operand(a), operand(b), c, false);
     CHECK(onednn_primitive_count() == before);
@@ -175,7 +165,7 @@ TEST_CASE("with the Eigen back end chosen, and for small or nested products, one
 }
 
 TEST_CASE("asking for oneDNN works in this build; the choice is reported back", "[gemm][onednn]") {
-  Backend eigen(GemmBackend::eigen);
+  GemmBackendScope eigen(GemmBackend::eigen);
   CHECK(gemm_backend() == GemmBackend::eigen);
   set_gemm_backend(GemmBackend::onednn);
   CHECK(gemm_backend() == GemmBackend::onednn);
