@@ -186,6 +186,16 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
     gan.iteration();
     warm_ms.push_back(1e3 * seconds_since(t0));
   }
+  // Steady state means every buffer at its final size: the tape's arena grows with the longest
+  // window, and a weight is kept in packed form for the thin products of the shortest ones. A
+  // drawn warm-up may meet neither, so it ends with both (outside the window draws, which stay
+  // those of the peer's run).
+  if (warmup > 0)
+    for (Index tau : {bench::kShortestWindow, cfg.frames}) {
+      auto t0 = Clock::now();
+      gan.iteration_at(tau);
+      warm_ms.push_back(1e3 * seconds_since(t0));
+    }
   std::vector<double> ms, flops, taus;
   ms.reserve(static_cast<std::size_t>(iters));
   flops.reserve(static_cast<std::size_t>(iters));
@@ -341,15 +351,16 @@ int run_bench(int argc, char** argv) {
       ("hidden", "hidden size H", cxxopts::value<int>()->default_value("256"))
       ("batch", "batch B (even)", cxxopts::value<int>()->default_value("32"))
       ("iters", "timed iterations", cxxopts::value<int>()->default_value("10"))
-      ("warmup", "untimed iterations first", cxxopts::value<int>()->default_value("3"))
+      ("warmup", "untimed iterations first (the peer model adds one at the shortest and one at the longest windows)", cxxopts::value<int>()->default_value("3"))
       ("threads", "OpenMP / Eigen threads", cxxopts::value<int>()->default_value("2"))
       ("variant", "rnn|transformer (--model suhmo, --generate)", cxxopts::value<std::string>()->default_value("rnn"))
       ("model", "peer (the PyTorch peer's model) | suhmo (the SUHMo trainer's step)", cxxopts::value<std::string>()->default_value("peer"))
       ("windows", "file of 'start tau' lines: the windows to use, in draw order (bench/torch_windows.py)", cxxopts::value<std::string>()->default_value(""))
       ("reuse-packed", "each step packs a weight once for all its products (ad::ConstantOperandScope); false: per product",
        cxxopts::value<bool>()->default_value("true"))
-      ("gemm", "onednn|eigen: the kernels of the large products (onednn needs a float32 build with oneDNN)",
-       cxxopts::value<std::string>()->default_value(ad::onednn_available() ? "onednn" : "eigen"))
+      ("gemm", "avx512|onednn|eigen: the kernels of the large products (avx512: a float32 build for AVX-512F; "
+               "onednn: a float32 build with oneDNN)",
+       cxxopts::value<std::string>()->default_value(ad::gemm_backend_name(ad::gemm_backend())))
       ("peak", "measure the fp32 peak (FMA kernel, Eigen sgemm) first", cxxopts::value<bool>()->default_value("true"))
       ("peak-gflops", "use this fp32 peak instead of measuring it", cxxopts::value<double>()->default_value("0"))
       ("precision", "also compare float32 with float64 on one iteration (suhmo_bench only)", cxxopts::value<bool>()->default_value("false"))
@@ -375,10 +386,11 @@ int run_bench(int argc, char** argv) {
   Eigen::setNbThreads(threads);
   const bool quiet = a["quiet"].as<bool>();
   const std::string gemm = a["gemm"].as<std::string>();
-  if (gemm != "onednn" && gemm != "eigen") throw UsageError("--gemm must be onednn or eigen, not '" + gemm + "'");
-  if (gemm == "onednn" && !ad::onednn_available())
-    throw UsageError("--gemm onednn: this build has no oneDNN (float32 build configured with SUHMO_WITH_ONEDNN=ON)");
-  ad::set_gemm_backend(gemm == "onednn" ? ad::GemmBackend::onednn : ad::GemmBackend::eigen);
+  try {
+    ad::set_gemm_backend(ad::parse_gemm_backend(gemm));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--gemm: ") + e.what());
+  }
 
   Json js;
   js.str("cpu", cpu_model());

@@ -4,14 +4,18 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <cstdlib>
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
+#include "autograd/gemm_avx512.hpp"
 #include "autograd/gemm_onednn.hpp"
 #include "autograd/parallel.hpp"
 
@@ -111,11 +115,13 @@ template <int Order>
 using ConstMapper = ei::const_blas_data_mapper<Real, Index, Order>;
 using ResMapper = ei::blas_data_mapper<Real, Index, Eigen::ColMajor, Eigen::Unaligned, 1>;
 
-/// One right operand in packed form: blocks of mc rows (of op(B)^T, i.e. columns of C) by kc of depth.
+/// One right operand in packed form. For the Eigen kernel: blocks of mc rows (of op(B)^T, i.e.
+/// columns of C) by kc of depth; for the AVX-512 kernel: its panels.
 struct PackedOperand {
   const Real* data;
   Index rows, cols, stride;
   bool transposed;
+  GemmBackend format;  // the kernel whose layout this copy is in (eigen or avx512)
   Index n = 0, k = 0, mc = 0, kc = 0;
   std::vector<std::size_t> offsets;  // start of block (b, d) at offsets[b * depth_blocks() + d]
   Real* packed = nullptr;
@@ -124,12 +130,23 @@ struct PackedOperand {
   bool ready = false;  // `packed` holds this scope's values
   std::int64_t last_scope = 0;
 
-  PackedOperand(const GemmOperand& b) : data(b.data), rows(b.rows), cols(b.cols), stride(b.stride), transposed(b.transposed) {}
+#if SUHMO_HAVE_AVX512_GEMM
+  KeptPanels panels;
+#endif
+
+  PackedOperand(const GemmOperand& b, GemmBackend format)
+      : data(b.data), rows(b.rows), cols(b.cols), stride(b.stride), transposed(b.transposed), format(format) {}
   ~PackedOperand() { std::free(packed); }
   PackedOperand(const PackedOperand&) = delete;
   PackedOperand& operator=(const PackedOperand&) = delete;
-  bool is(const GemmOperand& b) const {
-    return data == b.data && rows == b.rows && cols == b.cols && stride == b.stride && transposed == b.transposed;
+  bool is(const GemmOperand& b, GemmBackend f) const {
+    return data == b.data && rows == b.rows && cols == b.cols && stride == b.stride && transposed == b.transposed && format == f;
+  }
+  std::size_t bytes() const {
+#if SUHMO_HAVE_AVX512_GEMM
+    if (format == GemmBackend::avx512) return panels.bytes();
+#endif
+    return capacity * sizeof(Real);
   }
   Index row_blocks() const { return (n + mc - 1) / mc; }
   Index depth_blocks() const { return (k + kc - 1) / kc; }
@@ -157,15 +174,15 @@ ConstantOperands& constant_operands() {
 /// The packed operand to use for op(B), or null for the ordinary path: outside any scope, for
 /// memory not declared constant, for products with many rows, and on an operand's first use in
 /// a scope (a weight used once gains nothing from a kept copy, so it costs no memory).
-PackedOperand* reusable_operand(const GemmOperand& b, Index m) {
+PackedOperand* reusable_operand(const GemmOperand& b, Index m, GemmBackend format) {
   ConstantOperands& c = constant_operands();
   if (c.depth == 0 || m > kThinProductRows) return nullptr;
   const std::size_t extent = static_cast<std::size_t>((b.rows - 1) * b.stride + b.cols);
   if (!c.covers(b.data, extent)) return nullptr;
   PackedOperand* entry = nullptr;
   for (const std::unique_ptr<PackedOperand>& e : c.entries)
-    if (e->is(b)) entry = e.get();
-  if (entry == nullptr) entry = c.entries.emplace_back(std::make_unique<PackedOperand>(b)).get();
+    if (e->is(b, format)) entry = e.get();
+  if (entry == nullptr) entry = c.entries.emplace_back(std::make_unique<PackedOperand>(b, format)).get();
   entry->last_scope = c.scope;
   return ++entry->uses >= 2 || entry->ready ? entry : nullptr;
 }
@@ -283,21 +300,85 @@ void packed_product(PackedOperand& p, const GemmOperand& A, const GemmOperand& B
   }
 }
 
+#if SUHMO_HAVE_AVX512_GEMM
+/// The AVX-512 kernel, with op(B) from its kept panels when B is reusable (packed now if need be).
+void avx512_product(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool accumulate, Real alpha, bool nested) {
+  const int threads = nested ? 1 : omp_get_max_threads();
+  PackedOperand* kept = nested ? nullptr : reusable_operand(B, A.op_rows(), GemmBackend::avx512);
+  if (kept && !kept->ready) {
+    kept->panels.pack(B, threads > 1);
+    kept->ready = true;
+  }
+  avx512_gemm(A, B, kept ? &kept->panels : nullptr, c, ldc, accumulate, alpha, threads);
+}
+#endif
+
+constexpr bool kAvx512CompiledIn = SUHMO_HAVE_AVX512_GEMM;
+
+std::atomic<GemmBackend>& backend_setting() {
+  static std::atomic<GemmBackend> backend{kAvx512CompiledIn    ? GemmBackend::avx512
+                                          : onednn_available() ? GemmBackend::onednn
+                                                               : GemmBackend::eigen};
+  return backend;
+}
+
 }  // namespace
+
+bool gemm_backend_available(GemmBackend backend) {
+  switch (backend) {
+    case GemmBackend::eigen: return true;
+    case GemmBackend::onednn: return onednn_available();
+    case GemmBackend::avx512: return kAvx512CompiledIn;
+  }
+  return false;
+}
+
+GemmBackend gemm_backend() { return backend_setting().load(std::memory_order_relaxed); }
+
+void set_gemm_backend(GemmBackend backend) {
+  if (!gemm_backend_available(backend))
+    throw std::invalid_argument(std::string("gemm back end '") + gemm_backend_name(backend) +
+                                "' is not compiled into this build (avx512: float32 built for AVX-512F; onednn: float32 with SUHMO_WITH_ONEDNN=ON)");
+  backend_setting().store(backend, std::memory_order_relaxed);
+}
+
+const char* gemm_backend_name(GemmBackend backend) {
+  switch (backend) {
+    case GemmBackend::eigen: return "eigen";
+    case GemmBackend::onednn: return "onednn";
+    case GemmBackend::avx512: return "avx512";
+  }
+  return "?";
+}
+
+GemmBackend parse_gemm_backend(const std::string& name) {
+  for (GemmBackend b : {GemmBackend::eigen, GemmBackend::onednn, GemmBackend::avx512})
+    if (name == gemm_backend_name(b)) return b;
+  throw std::invalid_argument("gemm back end '" + name + "': expected avx512, onednn or eigen");
+}
 
 void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool accumulate, Real alpha) {
   const Index m = A.op_rows(), n = B.op_cols(), k = A.op_cols();
   if (B.op_rows() != k) throw std::invalid_argument("gemm: inner sizes differ");
   const double flops = 2.0 * static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
   const bool nested = omp_in_parallel();
-  if (!nested && flops >= kOnednnMinFlops && std::min({m, n, k}) >= kOnednnMinExtent && onednn_gemm(A, B, c, ldc, accumulate, alpha))
-    return;
+  if (flops >= kLargeProductFlops && std::min({m, n, k}) >= kLargeProductMinExtent) {
+    const GemmBackend backend = gemm_backend();
+#if SUHMO_HAVE_AVX512_GEMM
+    if constexpr (kAvx512CompiledIn)
+      if (backend == GemmBackend::avx512) {
+        avx512_product(A, B, c, ldc, accumulate, alpha, nested);
+        return;
+      }
+#endif
+    if (backend == GemmBackend::onednn && !nested && onednn_gemm(A, B, c, ldc, accumulate, alpha)) return;
+  }
   if (!accumulate)
     for (Index i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, Real(0));
   if (m == 0 || n == 0 || k == 0) return;
   const int threads = nested ? 1 : omp_get_max_threads();
   // Inside a parallel region two threads could race to pack the same operand: no reuse there.
-  if (PackedOperand* packed = nested ? nullptr : reusable_operand(B, m)) {
+  if (PackedOperand* packed = nested ? nullptr : reusable_operand(B, m, GemmBackend::eigen)) {
     packed_product(*packed, A, B, c, ldc, alpha, flops < kGemmParallelFlops ? 1 : threads);
     return;
   }
@@ -347,12 +428,12 @@ std::int64_t open_constant_scope() {
 
 std::size_t packed_operand_count() {
   const auto& e = constant_operands().entries;
-  return static_cast<std::size_t>(std::count_if(e.begin(), e.end(), [](const auto& p) { return p->capacity > 0; }));
+  return static_cast<std::size_t>(std::count_if(e.begin(), e.end(), [](const auto& p) { return p->bytes() > 0; }));
 }
 
 std::size_t packed_operand_bytes() {
   std::size_t bytes = 0;
-  for (const auto& p : constant_operands().entries) bytes += p->capacity * sizeof(Real);
+  for (const auto& p : constant_operands().entries) bytes += p->bytes();
   return bytes;
 }
 

@@ -8,14 +8,17 @@
 //    dimension, each thread running Eigen's single-threaded kernel on its share) only when it is
 //    large enough to pay for the fork; small products, and products called from inside a
 //    parallel region, run on the calling thread.
-// The kernels are Eigen's (gebp with its packing routines), so results are the same as Eigen's
-// single-threaded product to rounding; in the float32 build the large products go to oneDNN
-// instead (gemm_onednn.hpp), whose kernels are about 1.7x faster on large shapes here.
+// Which kernels run a product (GemmBackend below): small products, and every product of the
+// float64 build, run on Eigen's (gebp with its packing routines), so their results are Eigen's
+// single-threaded product to rounding. In the float32 build the large products go to the
+// project's own AVX-512 kernel (gemm_avx512.hpp) where the build targets AVX-512, else to oneDNN
+// (gemm_onednn.hpp) when it is linked in; both are about 1.3x faster than Eigen's here.
 #pragma once
 
 #include <cstdint>
 #include <initializer_list>
 #include <span>
+#include <string>
 
 #include "autograd/real.hpp"
 
@@ -48,11 +51,39 @@ void gemm(const GemmOperand& a, const GemmOperand& b, M&& c, bool accumulate, Re
 /// Products below this many flops (2 m n k) run on one thread.
 inline constexpr double kGemmParallelFlops = 6.0e6;
 
-/// In the float32 build with oneDNN (autograd/gemm_onednn.hpp), products of at least this many
-/// flops whose three sizes are all at least kOnednnMinExtent run on oneDNN's kernels; the rest
-/// (and every product inside a parallel region) on Eigen's, as described above.
-inline constexpr double kOnednnMinFlops = 1.0e6;
-inline constexpr Index kOnednnMinExtent = 8;
+/// The kernels of the large products: those of at least kLargeProductFlops flops whose three
+/// sizes are all at least kLargeProductMinExtent. The rest run on Eigen's kernel, as do the large
+/// ones with `eigen` chosen. oneDNN only takes products outside parallel regions (its primitives
+/// are made for the whole team); the AVX-512 kernel takes nested ones too, on the calling thread.
+enum class GemmBackend {
+  eigen,   ///< Eigen 3.4's gebp kernel (always available)
+  onednn,  ///< oneDNN's matmul primitive (float32 build with SUHMO_WITH_ONEDNN; allocates per call)
+  avx512,  ///< autograd/gemm_avx512.cpp (float32 build compiled for AVX-512F)
+};
+inline constexpr double kLargeProductFlops = 1.0e6;
+inline constexpr Index kLargeProductMinExtent = 8;
+
+/// The back end in use. Default: avx512 where compiled in, else onednn where linked in, else eigen.
+GemmBackend gemm_backend();
+/// Chooses the back end (tests, benchmarks' A/B runs); one this build lacks throws std::invalid_argument.
+void set_gemm_backend(GemmBackend backend);
+/// True when this build can use `backend`.
+bool gemm_backend_available(GemmBackend backend);
+/// "eigen", "onednn", "avx512"; parse_gemm_backend throws std::invalid_argument on other names.
+const char* gemm_backend_name(GemmBackend backend);
+GemmBackend parse_gemm_backend(const std::string& name);
+
+/// RAII: the back end set for a scope, the previous one restored on exit (tests).
+class GemmBackendScope {
+ public:
+  explicit GemmBackendScope(GemmBackend backend) : saved_(gemm_backend()) { set_gemm_backend(backend); }
+  ~GemmBackendScope() { set_gemm_backend(saved_); }
+  GemmBackendScope(const GemmBackendScope&) = delete;
+  GemmBackendScope& operator=(const GemmBackendScope&) = delete;
+
+ private:
+  GemmBackend saved_;
+};
 
 /// Within this scope the calling thread promises that the memory it names does not change (a
 /// training step's weights between its forward pass and its optimiser step). A product whose right
@@ -63,8 +94,8 @@ inline constexpr Index kOnednnMinExtent = 8;
 /// those of the unpacked product (same kernel; the sums over k split at the same block edges when
 /// the blocking agrees, and otherwise differ by rounding only).
 ///
-/// In the float32 build with oneDNN the same products keep their operand in the layout oneDNN's
-/// kernel asks for instead (gemm_onednn.hpp), under the same rules.
+/// With the avx512 or onednn back end the same products keep their operand in that kernel's
+/// layout instead (gemm_avx512.hpp, gemm_onednn.hpp), under the same rules.
 ///
 /// The promise is checked where it can be: nn::Adam::step throws when a scope covers its store.
 /// Writing to the memory by other means inside the scope gives stale products. Scopes nest; the

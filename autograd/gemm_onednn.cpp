@@ -1,6 +1,5 @@
 #include "autograd/gemm_onednn.hpp"
 
-#include <atomic>
 #include <bit>
 #include <cstdint>
 #include <cstdlib>
@@ -28,20 +27,9 @@ constexpr bool kCompiledIn = true;
 constexpr bool kCompiledIn = false;
 #endif
 
-std::atomic<GemmBackend>& backend_setting() {
-  static std::atomic<GemmBackend> backend{kCompiledIn ? GemmBackend::onednn : GemmBackend::eigen};
-  return backend;
-}
-
 }  // namespace
 
 bool onednn_available() { return kCompiledIn; }
-GemmBackend gemm_backend() { return backend_setting().load(std::memory_order_relaxed); }
-void set_gemm_backend(GemmBackend backend) {
-  if (backend == GemmBackend::onednn && !kCompiledIn)
-    throw std::invalid_argument("gemm back end: oneDNN is not compiled into this build (float32 with SUHMO_WITH_ONEDNN=ON)");
-  backend_setting().store(backend, std::memory_order_relaxed);
-}
 
 #if SUHMO_HAVE_ONEDNN
 
@@ -296,7 +284,6 @@ ProductCache& product_cache() {
 }  // namespace
 
 bool onednn_gemm(const GemmOperand& a, const GemmOperand& b, Real* c, Index ldc, bool accumulate, Real alpha) {
-  if (gemm_backend() != GemmBackend::onednn) return false;
   return product_cache().run(a, b, c, ldc, accumulate, alpha);
 }
 

@@ -106,7 +106,7 @@ Window PeerGAN::next_window() {
   if (preset_at_ < preset_.size()) return preset_[preset_at_++];
   const Index T = config_.frames;
   Window w;
-  w.tau = std::uniform_int_distribution<Index>(5, T)(window_rng_);
+  w.tau = std::uniform_int_distribution<Index>(kShortestWindow, T)(window_rng_);
   w.start = std::uniform_int_distribution<Index>(0, T - w.tau)(window_rng_);
   return w;
 }
@@ -232,6 +232,15 @@ StepResult PeerGAN::iteration(IterWindows* windows) {
   w.g[1] = next_window();
   r.g_loss = g_step(w.g[0], w.g[1]);
   if (windows) *windows = w;
+  return r;
+}
+
+StepResult PeerGAN::iteration_at(Index tau) {
+  ad::check_shape(tau >= 1 && tau <= config_.frames, "PeerGAN::iteration_at", "window length out of range");
+  const Window w{0, tau};
+  StepResult r;
+  r.d_loss = d_step(w, w);
+  r.g_loss = g_step(w, w);
   return r;
 }
 

@@ -52,6 +52,9 @@ struct IterWindows {
 /// are actually needed: no input gradient of the real data, no weight gradient of a frozen D).
 double iteration_gemm_flops(const PeerConfig& c, const IterWindows& w);
 
+/// The window lengths the peer draws: uniform in [kShortestWindow, T].
+inline constexpr Index kShortestWindow = 5;
+
 struct StepResult {
   double d_loss = 0, g_loss = 0;
 };
@@ -66,6 +69,10 @@ class PeerGAN {
 
   /// One D step + one G step. `windows` receives the windows used.
   StepResult iteration(IterWindows* windows = nullptr);
+  /// One D step + one G step with all four windows [0, tau), leaving the window draws untouched:
+  /// the benchmark's warm-up runs the shortest and the longest windows, so that every buffer
+  /// reaches the size no later iteration exceeds.
+  StepResult iteration_at(Index tau);
   double d_step(Window wj, Window wm);
   double g_step(Window wj, Window wm);
 

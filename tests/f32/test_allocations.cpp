@@ -14,7 +14,7 @@
 #include <random>
 #include <vector>
 
-#include "autograd/gemm_onednn.hpp"
+#include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 #include "data/synth.hpp"
 #include "models/trainer.hpp"
@@ -166,11 +166,15 @@ TEST_CASE("the allocation counter counts new, new[], aligned new and malloc", "[
 }
 
 namespace {
-// The counts below are the engine's and the models' own: products run on Eigen. oneDNN's
-// per-product blocks (the default back end for large products) are bounded in test_gemm_onednn.cpp.
+// The counts below are the engine's and the models' own, on the default back end where it is
+// allocation-free (the AVX-512 kernel), else on Eigen's: oneDNN's per-product blocks are bounded
+// in test_gemm_onednn.cpp.
+ad::GemmBackend allocation_free_backend() {
+  return ad::gemm_backend_available(ad::GemmBackend::avx512) ? ad::GemmBackend::avx512 : ad::GemmBackend::eigen;
+}
 
 StepCounts lstm_step_counts() {
-  ad::GemmBackendScope eigen(ad::GemmBackend::eigen);
+  ad::GemmBackendScope backend(allocation_free_backend());
   TinyLstmModel model;
   double first = model.step();
   StepCounts c = measure([&] { model.step(); }, 3, 5);
@@ -180,7 +184,7 @@ StepCounts lstm_step_counts() {
   return c;
 }
 StepCounts trainer_step_counts(models::Variant variant) {
-  ad::GemmBackendScope eigen(ad::GemmBackend::eigen);
+  ad::GemmBackendScope backend(allocation_free_backend());
   auto trainer = tiny_trainer(variant);
   StepCounts c = measure([&] { REQUIRE(trainer->step().finite()); }, 20, 10);
   ad::tape().clear();

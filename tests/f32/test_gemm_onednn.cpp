@@ -1,7 +1,8 @@
-// The oneDNN back end of ad::gemm (autograd/gemm_onednn.hpp), float32 build: every
-// transposition, strided operands, accumulation and scaling against a float64 product of the
-// same float32 inputs; kept weights under ConstantOperandScope; the switch back to Eigen; and
-// the products that must stay on Eigen (small, or inside a parallel region).
+// The oneDNN back end of ad::gemm (autograd/gemm_onednn.hpp), float32 build, chosen explicitly
+// (the default is the AVX-512 kernel where the build has it): every transposition, strided
+// operands, accumulation and scaling against a float64 product of the same float32 inputs; kept
+// weights under ConstantOperandScope; the switch back to Eigen; and the products that must stay
+// on Eigen (small, or inside a parallel region).
 #include <omp.h>
 
 #include <optional>
@@ -38,13 +39,16 @@ constexpr double kTolerance = 2e-5;
 
 }  // namespace
 
-TEST_CASE("oneDNN is the float32 build's default back end", "[gemm][onednn]") {
+TEST_CASE("oneDNN is in the float32 build; the default back end is the AVX-512 kernel where the build has it, else oneDNN",
+          "[gemm][onednn]") {
   REQUIRE(onednn_available());
-  CHECK(gemm_backend() == GemmBackend::onednn);
+  CHECK(gemm_backend_available(GemmBackend::onednn));
+  CHECK(gemm_backend() == (gemm_backend_available(GemmBackend::avx512) ? GemmBackend::avx512 : GemmBackend::onednn));
 }
 
 TEST_CASE("oneDNN products equal float64 products for every transposition, stride, scale and accumulation",
           "[gemm][onednn]") {
+  GemmBackendScope onednn(GemmBackend::onednn);
   std::mt19937_64 rng(11);
   const int saved_threads = omp_get_max_threads();
   struct Shape {
@@ -91,6 +95,7 @@ TEST_CASE("oneDNN products equal float64 products for every transposition, strid
 }
 
 TEST_CASE("kept oneDNN weights give the products of the current weights, scope after scope", "[gemm][onednn]") {
+  GemmBackendScope onednn(GemmBackend::onednn);
   std::mt19937_64 rng(12);
   // x W^T as in nn::Linear and the LSTM (B transposed), and dY W as in their backward (B plain).
   Mat W = random_mat(512, 256, rng);
@@ -121,6 +126,7 @@ TEST_CASE("kept oneDNN weights give the products of the current weights, scope a
 }
 
 TEST_CASE("kept oneDNN weights are released once unused for several scopes", "[gemm][onednn]") {
+  GemmBackendScope onednn(GemmBackend::onednn);
   std::mt19937_64 rng(13);
   Mat W = random_mat(1024, 128, rng), x = random_mat(64, 128, rng), y(64, 1024);
   const std::span<const Real> weights(W.data(), static_cast<std::size_t>(W.size()));
@@ -139,6 +145,7 @@ TEST_CASE("kept oneDNN weights are released once unused for several scopes", "[g
 }
 
 TEST_CASE("with the Eigen back end chosen, and for small or nested products, oneDNN is not used", "[gemm][onednn]") {
+  GemmBackendScope onednn(GemmBackend::onednn);
   std::mt19937_64 rng(14);
   Mat a = random_mat(200, 300, rng), b = random_mat(300, 400, rng), c(200, 400);
   const Mat64 want = a.cast<double>() * b.cast<double>();
@@ -149,7 +156,7 @@ TEST_CASE("with the Eigen back end chosen, and for small or nested products, one
     CHECK(onednn_primitive_count() == before);
     CHECK(rel_error(c, want) < kTolerance);
   }
-  // Below kOnednnMinFlops.
+  // Below kLargeProductFlops.
   Mat small_a = random_mat(8, 16, rng), small_b = random_mat(16, 8, rng), small_c(8, 8);
   const std::size_t before = onednn_primitive_count();
   gemm(operand(small_a), operand(small_b), small_c, false);
@@ -176,6 +183,7 @@ TEST_CASE("asking for oneDNN works in this build; the choice is reported back", 
 constexpr std::uint64_t kOnednnBlocksPerProduct = 8, kOnednnBytesPerProduct = 1024;
 
 TEST_CASE("a cached oneDNN product allocates only a few small blocks", "[gemm][onednn][alloc]") {
+  GemmBackendScope onednn(GemmBackend::onednn);
   if (!test::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
