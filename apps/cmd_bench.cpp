@@ -14,6 +14,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <numeric>
+#include <optional>
+#include <random>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -168,6 +171,71 @@ std::string cpu_model() {
   for (std::string line; std::getline(f, line);)
     if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
   return "unknown";
+}
+
+// ---- the GEMM back ends on the benchmark's product shapes ------------------------------------------
+/// Shapes of the peer iteration at H=1024, B=120 (m x n x k, op(A) / op(B) transposed): the G's
+/// recurrent step forward (x W^T) and backward (dY W), the D's whole-sequence products (B T rows),
+/// their weight gradients (dY^T X), and the frame D's 256-wide layers.
+struct GemmShape {
+  Index m, n, k;
+  bool ta, tb;
+  bool kept;  // B declared constant and used before in the scope (the G step's weights)
+};
+constexpr GemmShape kGemmShapes[] = {
+    {120, 4096, 1024, false, true, true},   {120, 1024, 4096, false, false, true}, {32, 4096, 1024, false, true, true},
+    {120, 4096, 1024, false, true, false},  {4800, 4096, 1024, false, true, false}, {4800, 1024, 4096, false, false, false},
+    {4096, 1024, 4800, true, false, false}, {4800, 256, 408, false, true, false},   {256, 408, 4800, true, false, false},
+};
+
+/// GFLOP/s (best of 4 rounds of ~0.1 s) and heap blocks per call of each available back end.
+void bench_gemm_shapes(Json& js, bool quiet) {
+  std::vector<ad::GemmBackend> backends;
+  for (ad::GemmBackend b : {ad::GemmBackend::avx512, ad::GemmBackend::onednn, ad::GemmBackend::eigen})
+    if (ad::gemm_backend_available(b)) backends.push_back(b);
+  std::ostringstream rows;
+  if (!quiet) {
+    std::printf("| m x n x k | op(A), op(B) | B kept |");
+    for (ad::GemmBackend b : backends) std::printf(" %s GFLOP/s (blocks/call) |", ad::gemm_backend_name(b));
+    std::printf("\n|---|---|---|");
+    for (std::size_t i = 0; i < backends.size(); ++i) std::printf("---|");
+    std::printf("\n");
+  }
+  std::mt19937 rng(5);
+  std::normal_distribution<float> normal;
+  for (const GemmShape& s : kGemmShapes) {
+    Mat A(s.ta ? s.k : s.m, s.ta ? s.m : s.k), B(s.tb ? s.n : s.k, s.tb ? s.k : s.n), C(s.m, s.n);
+    for (Mat* x : {&A, &B})
+      for (Index i = 0; i < x->size(); ++i) x->data()[i] = normal(rng);
+    const ad::GemmOperand a = ad::operand(A, s.ta), b = ad::operand(B, s.tb);
+    const double flops = 2.0 * static_cast<double>(s.m * s.n * s.k);
+    const int calls = std::max(3, static_cast<int>(2e10 / flops / 4));
+    std::vector<double> best(backends.size(), 0.0), blocks(backends.size(), 0.0);
+    for (int round = 0; round < 4; ++round)
+      for (std::size_t i = 0; i < backends.size(); ++i) {
+        ad::GemmBackendScope backend(backends[i]);
+        std::optional<ad::ConstantOperandScope> scope;
+        if (s.kept) scope.emplace(std::initializer_list<std::span<const Real>>{{B.data(), static_cast<std::size_t>(B.size())}});
+        for (int warm = 0; warm < 2; ++warm) ad::gemm(a, b, C, false);
+        const std::int64_t blocks0 = heap_blocks();
+        auto t0 = Clock::now();
+        for (int c = 0; c < calls; ++c) ad::gemm(a, b, C, false);
+        const double sec = seconds_since(t0);
+        best[i] = std::max(best[i], flops * calls / sec / 1e9);
+        blocks[i] = blocks0 >= 0 ? static_cast<double>(heap_blocks() - blocks0) / calls : NAN;
+      }
+    if (!quiet) {
+      std::printf("| %ld x %ld x %ld | %s, %s | %s |", static_cast<long>(s.m), static_cast<long>(s.n), static_cast<long>(s.k),
+                  s.ta ? "T" : "N", s.tb ? "T" : "N", s.kept ? "yes" : "no");
+      for (std::size_t i = 0; i < backends.size(); ++i) std::printf(" %.1f (%.1f) |", best[i], blocks[i]);
+      std::printf("\n");
+    }
+    for (std::size_t i = 0; i < backends.size(); ++i)
+      rows << (rows.tellp() > 0 ? ", " : "") << "{\"m\": " << s.m << ", \"n\": " << s.n << ", \"k\": " << s.k << ", \"ta\": " << s.ta
+           << ", \"tb\": " << s.tb << ", \"kept\": " << s.kept << ", \"backend\": \"" << ad::gemm_backend_name(backends[i])
+           << "\", \"gflops\": " << best[i] << ", \"blocks_per_call\": " << (std::isfinite(blocks[i]) ? blocks[i] : -1) << "}";
+  }
+  js.raw("gemm_shapes", "[" + rows.str() + "]");
 }
 
 // ---- the peer's iteration ------------------------------------------------------------------------
@@ -365,6 +433,8 @@ int run_bench(int argc, char** argv) {
       ("peak-gflops", "use this fp32 peak instead of measuring it", cxxopts::value<double>()->default_value("0"))
       ("precision", "also compare float32 with float64 on one iteration (suhmo_bench only)", cxxopts::value<bool>()->default_value("false"))
       ("generate", "time the streaming generation API instead of training", cxxopts::value<bool>()->default_value("false"))
+      ("gemm-shapes", "time every available GEMM back end on the benchmark's product shapes instead of training",
+       cxxopts::value<bool>()->default_value("false"))
       ("faces", "faces for --generate", cxxopts::value<int>()->default_value("1"))
       ("frames", "frames for --generate", cxxopts::value<int>()->default_value("1000"))
       ("json", "write the result as one JSON object to this file (appended as a line)", cxxopts::value<std::string>()->default_value(""))
@@ -397,7 +467,10 @@ int run_bench(int argc, char** argv) {
   js.num("threads", threads);
   js.str("precision", sizeof(Real) == 4 ? "float32" : "float64");
   js.str("gemm_backend", gemm);
-  if (a["generate"].as<bool>()) {
+  if (a["gemm-shapes"].as<bool>()) {
+    js.str("mode", "gemm_shapes");
+    bench_gemm_shapes(js, quiet);
+  } else if (a["generate"].as<bool>()) {
     js.str("mode", "generate");
     bench_generation(js, variant, H, a["faces"].as<int>(), a["frames"].as<int>(), 100, quiet);
   } else {
