@@ -11,7 +11,6 @@
 #include <new>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -365,11 +364,10 @@ void gemm(const GemmOperand& A, const GemmOperand& B, Real* c, Index ldc, bool a
   if (flops >= kLargeProductFlops && std::min({m, n, k}) >= kLargeProductMinExtent) {
     const GemmBackend backend = gemm_backend();
 #if SUHMO_HAVE_AVX512_GEMM
-    if constexpr (kAvx512CompiledIn)
-      if (backend == GemmBackend::avx512) {
-        avx512_product(A, B, c, ldc, accumulate, alpha, nested);
-        return;
-      }
+    if (backend == GemmBackend::avx512) {
+      avx512_product(A, B, c, ldc, accumulate, alpha, nested);
+      return;
+    }
 #endif
     if (backend == GemmBackend::onednn && !nested && onednn_gemm(A, B, c, ldc, accumulate, alpha)) return;
   }

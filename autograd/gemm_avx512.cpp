@@ -12,17 +12,15 @@
 // loads and stores are masked (columns) and cut (rows).
 #include "autograd/gemm_avx512.hpp"
 
-#include "autograd/parallel.hpp"
-
 #include <omp.h>
 
 #include <algorithm>
 #include <array>
 #include <cstdlib>
-#include <memory>
 #include <new>
 #include <utility>
-#include <vector>
+
+#include "autograd/parallel.hpp"
 
 #if SUHMO_HAVE_AVX512_GEMM
 #include <immintrin.h>
@@ -42,7 +40,14 @@ constexpr Index kMc = 144;  // row block: an A block is kMc x kKc x 4 B = 144 Ki
 
 Index round_up(Index x, Index to) { return (x + to - 1) / to * to; }
 
-/// A 64-byte aligned float buffer that grows and is kept (per thread, or per kept operand).
+/// `count` floats, 64-byte aligned (the kernel's panel loads are aligned); release with std::free.
+float* aligned_floats(std::size_t count) {
+  float* p = static_cast<float*>(std::aligned_alloc(64, (count * sizeof(float) + 63) / 64 * 64));
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+
+/// A per-thread packing buffer that grows and is kept.
 struct Buffer {
   float* data = nullptr;
   std::size_t size = 0;
@@ -54,13 +59,20 @@ struct Buffer {
     if (need <= size) return data;
     // Geometric growth from 256 Ki floats: a few reallocations early in a run, none later.
     need = std::max({need, 2 * size, std::size_t(1) << 18});
-    float* fresh = static_cast<float*>(std::aligned_alloc(64, round_up(static_cast<Index>(need * sizeof(float)), 64)));
-    if (fresh == nullptr) throw std::bad_alloc();
+    float* fresh = aligned_floats(need);
     std::free(data);
     data = fresh;
     size = need;
     return data;
   }
+};
+
+/// Load/store masks of the two vectors of a kNr-wide row of which the first `cols` are real.
+struct ColumnMasks {
+  __mmask16 lo, hi;
+  explicit ColumnMasks(Index cols)
+      : lo(static_cast<__mmask16>(cols >= 16 ? 0xFFFF : (1u << cols) - 1)),
+        hi(static_cast<__mmask16>(cols >= 32 ? 0xFFFF : cols <= 16 ? 0 : (1u << (cols - 16)) - 1)) {}
 };
 
 struct ThreadBuffers {
@@ -137,12 +149,11 @@ void pack_b(const GemmOperand& B, Index p0, Index kc, Index j0, Index nc, float*
   for (Index q0 = 0; q0 < nc; q0 += kNr, dst += kNr * kc) {
     const Index cols = std::min(kNr, nc - q0);
     if (!B.transposed) {  // op(B)(p, j) = B[p][j]: each depth step is a contiguous run
-      const __mmask16 lo = static_cast<__mmask16>(cols >= 16 ? 0xFFFF : (1u << cols) - 1);
-      const __mmask16 hi = static_cast<__mmask16>(cols >= 32 ? 0xFFFF : cols <= 16 ? 0 : (1u << (cols - 16)) - 1);
+      const ColumnMasks mask(cols);
       for (Index p = 0; p < kc; ++p) {
         const float* src = B.data + (p0 + p) * B.stride + j0 + q0;
-        _mm512_store_ps(dst + p * kNr, _mm512_maskz_loadu_ps(lo, src));
-        _mm512_store_ps(dst + p * kNr + 16, _mm512_maskz_loadu_ps(hi, src + 16));
+        _mm512_store_ps(dst + p * kNr, _mm512_maskz_loadu_ps(mask.lo, src));
+        _mm512_store_ps(dst + p * kNr + 16, _mm512_maskz_loadu_ps(mask.hi, src + 16));
       }
     } else {  // op(B)(p, j) = B[j][p]: a transposition, in two halves of 16 columns
       const float* src = B.data + (j0 + q0) * B.stride + p0;
@@ -214,14 +225,12 @@ void share(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_
       const Index mc = std::min(kMc, m1 - i0);
       pack_a(A, i0, mc, p0, kc, a_block);
       for (Index q0 = 0; q0 < nc; q0 += kNr) {
-        const Index cols = std::min(kNr, nc - q0);
-        const __mmask16 lo = static_cast<__mmask16>(cols >= 16 ? 0xFFFF : (1u << cols) - 1);
-        const __mmask16 hi = static_cast<__mmask16>(cols >= 32 ? 0xFFFF : cols <= 16 ? 0 : (1u << (cols - 16)) - 1);
+        const ColumnMasks mask(std::min(kNr, nc - q0));
         const float* b_panel = b_block + q0 * kc;
         for (Index r0 = 0; r0 < mc; r0 += kMr) {
           const Index rows = std::min(kMr, mc - r0);
-          kMicroKernels[static_cast<std::size_t>(rows - 1)](kc, a_block + r0 * kc, b_panel, c + (i0 + r0) * ldc + n0 + q0, ldc, lo,
-                                                           hi, alpha, overwrite);
+          kMicroKernels[static_cast<std::size_t>(rows - 1)](kc, a_block + r0 * kc, b_panel, c + (i0 + r0) * ldc + n0 + q0, ldc,
+                                                           mask.lo, mask.hi, alpha, overwrite);
         }
       }
     }
@@ -236,8 +245,7 @@ void KeptPanels::pack(const GemmOperand& B, bool parallel) {
   const Index padded = round_up(n_, kNr);
   const std::size_t need = static_cast<std::size_t>(padded * k_);
   if (need > capacity_) {
-    float* fresh = static_cast<float*>(std::aligned_alloc(64, static_cast<std::size_t>(round_up(static_cast<Index>(need * sizeof(float)), 64))));
-    if (fresh == nullptr) throw std::bad_alloc();
+    float* fresh = aligned_floats(need);
     std::free(data_);
     data_ = fresh;
     capacity_ = need;
@@ -254,6 +262,11 @@ const float* KeptPanels::panels(Index p0, Index j0) const { return data_ + p0 * 
 void avx512_gemm(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_b, float* c, Index ldc, bool accumulate, float alpha,
                  int threads) {
   const Index m = A.op_rows(), n = B.op_cols();
+  if (A.op_cols() == 0) {  // an empty sum: the blocked loop below would not touch C
+    if (!accumulate)
+      for (Index i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, 0.0f);
+    return;
+  }
   if (threads <= 1) {
     share(A, B, packed_b, 0, m, 0, n, c, ldc, accumulate, alpha);
     return;

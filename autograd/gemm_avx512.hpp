@@ -1,15 +1,17 @@
 // The float32 build's own matrix-product kernel for AVX-512 machines (autograd/gemm_avx512.cpp).
 //
 // Why a hand-written kernel when Debian has BLAS libraries: ad::gemm promises that a training
-// step allocates nothing, and on this project's machine (2 cores, AVX-512) no packaged library
-// is both allocation-free per call and as fast as this kernel (docs/performance.md, "GEMM back
-// ends"): oneDNN 2.6's matmul allocates its argument map on every execution, OpenBLAS 0.3.21
-// one block per call and reaches ~200 GFLOP/s, BLIS 0.9 ~70, Eigen 3.4's kernel ~260, this one
-// ~360. It is compiled where the compiler targets AVX-512F (-march=native on such a machine);
-// elsewhere `avx512_available()` is false and ad::gemm uses oneDNN or Eigen.
+// step allocates nothing, and on this project's machine (2 cores, AVX-512, fp32 peak ~420-450
+// GFLOP/s) no packaged library is both allocation-free per call and as fast (docs/performance.md,
+// "The GEMM back ends on the iteration's product shapes"): oneDNN 2.6's matmul allocates its
+// argument map on every execution (300-410 GFLOP/s), OpenBLAS 0.3.21 one block per call
+// (140-210), BLIS 0.9 nothing but reaches only 40-70, Eigen 3.4's kernel 235-280; this one
+// 300-390. It is compiled where the compiler targets AVX-512F (-march=native on such a machine);
+// elsewhere gemm_backend_available(GemmBackend::avx512) is false and ad::gemm uses oneDNN or Eigen.
 #pragma once
 
 #include <cstddef>
+#include <cstdlib>
 
 #include "autograd/gemm.hpp"
 #include "autograd/real.hpp"
@@ -24,8 +26,6 @@
 #else
 #define SUHMO_HAVE_AVX512_GEMM 0
 #endif
-
-#include <cstdlib>
 
 SUHMO_BEGIN
 namespace ad {
