@@ -12,6 +12,7 @@
 #include "autograd/gemm.hpp"
 #include "autograd/gemm_avx512.hpp"
 #include "tests/f32/alloc_counter.hpp"
+#include "tests/f32/gemm_test_util.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
@@ -20,19 +21,10 @@ using namespace suhmo::ad;
 
 namespace {
 
-using Mat64 = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-Mat random_mat(Index rows, Index cols, std::mt19937_64& rng) {
-  std::normal_distribution<float> n(0.0f, 1.0f);
-  Mat m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = n(rng);
-  return m;
-}
-
-double rel_error(const Mat& got, const Mat64& want) { return (got.cast<double>() - want).norm() / std::max(1e-300, want.norm()); }
-
-/// As in test_gemm_onednn.cpp: float32 against float64 is good to about sqrt(k) 2^-24 relative.
-constexpr double kTolerance = 2e-5;
+using test::kTolerance;
+using test::Mat64;
+using test::random_mat;
+using test::rel_error;
 
 /// op(A), op(B) of the given sizes, each stored with 3 spare columns (strides > cols).
 struct Operands {
@@ -112,27 +104,9 @@ TEST_CASE("ad::gemm sends large products to the AVX-512 kernel, nested ones too,
 
 TEST_CASE("kept AVX-512 panels give the products of the current weights, scope after scope", "[gemm][avx512]") {
   std::mt19937_64 rng(23);
-  // x W^T as in nn::Linear and the LSTM (B transposed), and dY W as in their backward (B plain).
   Mat W = random_mat(520, 260, rng);
-  const std::span<const Real> weights(W.data(), static_cast<std::size_t>(W.size()));
-  const std::size_t before = packed_operand_bytes();
-  for (int step = 0; step < 3; ++step) {
-    {
-      ConstantOperandScope scope({weights});
-      for (int use = 0; use < 4; ++use) {
-        Mat x = random_mat(120, 260, rng), dy = random_mat(120, 520, rng);
-        Mat y(120, 520), dx(120, 260);
-        gemm(operand(x), operand(W, true), y, false);
-        gemm(operand(dy), operand(W), dx, false);
-        INFO("step " << step << " use " << use);
-        CHECK(rel_error(y, Mat64(x.cast<double>() * W.cast<double>().transpose())) < kTolerance);
-        CHECK(rel_error(dx, Mat64(dy.cast<double>() * W.cast<double>())) < kTolerance);
-      }
-      // From the second use on, W is kept in both orientations.
-      CHECK(packed_operand_bytes() >= before + 2 * sizeof(Real) * 520 * 260);
-    }
-    W.array() += 1.0f;  // the optimiser's update, between scopes: the kept panels are stale now
-  }
+  // Kept in both orientations (x W^T and dY W).
+  test::check_kept_weights_over_scopes(W, rng, packed_operand_bytes, 2 * sizeof(Real) * 520 * 260);
 }
 
 TEST_CASE("AVX-512 products allocate nothing once their buffers have grown", "[gemm][avx512][alloc]") {

@@ -13,31 +13,15 @@
 #include "autograd/gemm.hpp"
 #include "autograd/gemm_onednn.hpp"
 #include "tests/f32/alloc_counter.hpp"
+#include "tests/f32/gemm_test_util.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
 
-namespace {
-
-using Mat64 = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-Mat random_mat(Index rows, Index cols, std::mt19937_64& rng) {
-  std::normal_distribution<float> n(0.0f, 1.0f);
-  Mat m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = n(rng);
-  return m;
-}
-
-/// Relative error of a float32 result against the float64 product of the same inputs.
-double rel_error(const Mat& got, const Mat64& want) {
-  return (got.cast<double>() - want).norm() / std::max(1e-300, want.norm());
-}
-
-/// Float32 GEMM agrees with float64 to about sqrt(k) * 2^-24 relative; this bound is loose enough for
-/// k up to a few thousand and still catches any wrong element, stride or transposition.
-constexpr double kTolerance = 2e-5;
-
-}  // namespace
+using test::kTolerance;
+using test::Mat64;
+using test::random_mat;
+using test::rel_error;
 
 TEST_CASE("oneDNN is in the float32 build; the default back end is the AVX-512 kernel where the build has it, else oneDNN",
           "[gemm][onednn]") {
@@ -97,25 +81,9 @@ TEST_CASE("oneDNN products equal float64 products for every transposition, strid
 TEST_CASE("kept oneDNN weights give the products of the current weights, scope after scope", "[gemm][onednn]") {
   GemmBackendScope onednn(GemmBackend::onednn);
   std::mt19937_64 rng(12);
-  // x W^T as in nn::Linear and the LSTM (B transposed), and dY W as in their backward (B plain).
   Mat W = random_mat(512, 256, rng);
+  test::check_kept_weights_over_scopes(W, rng, onednn_packed_weight_bytes, 1);
   const std::span<const Real> weights(W.data(), static_cast<std::size_t>(W.size()));
-  for (int step = 0; step < 3; ++step) {
-    {
-      ConstantOperandScope scope({weights});
-      for (int use = 0; use < 4; ++use) {
-        Mat x = random_mat(120, 256, rng), dy = random_mat(120, 512, rng);
-        Mat y(120, 512), dx(120, 256);
-        gemm(operand(x), operand(W, true), y, false);
-        gemm(operand(dy), operand(W), dx, false);
-        INFO("step " << step << " use " << use);
-        CHECK(rel_error(y, Mat64(x.cast<double>() * W.cast<double>().transpose())) < kTolerance);
-        CHECK(rel_error(dx, Mat64(dy.cast<double>() * W.cast<double>())) < kTolerance);
-      }
-      CHECK(onednn_packed_weight_bytes() > 0);  // from the second use on, W is kept
-    }
-    W.array() += 1.0f;  // the optimiser's update, between scopes: the kept copies are stale now
-  }
   // Thin products only: a product with many rows re-lays out its own B.
   const std::size_t kept = onednn_packed_weight_bytes();
   ConstantOperandScope scope({weights});
