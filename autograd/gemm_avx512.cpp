@@ -37,6 +37,11 @@ constexpr Index kMr = 12;   // rows of the register tile (broadcast operand)
 constexpr Index kNr = 32;   // columns: two zmm of floats
 constexpr Index kKc = 256;  // depth block: a B panel is kKc x kNr x 4 B = 32 KiB (L1 48 KiB)
 constexpr Index kMc = 144;  // row block: an A block is kMc x kKc x 4 B = 144 KiB (L2)
+// With B's kept panels (thin products: at most kThinProductRows rows), depth blocks are 4x
+// longer: C's tile is then loaded and stored a quarter as often. C of a thin product is too wide
+// for L2 (120 x 2048 floats per thread at H=1024), so each extra pass over it costs a trip to L3,
+// while the A block (<= 256 x 1024 floats) and one B panel (1024 x 32) still fit in L2.
+constexpr Index kKeptKc = 4 * kKc;
 
 Index round_up(Index x, Index to) { return (x + to - 1) / to * to; }
 
@@ -207,18 +212,21 @@ constexpr auto kernel_table(std::integer_sequence<int, R...>) {
 constexpr auto kMicroKernels = kernel_table(std::make_integer_sequence<int, kMr>{});
 
 /// C[m0:m1, n0:n1] (+)= alpha op(A) op(B) on the calling thread. `packed_b`, when given, is op(B)
-/// already in panels (a kept copy, see KeptPanels); otherwise B is packed here block by block.
+/// already in panels (a kept copy, see KeptPanels: each panel holds the whole depth); otherwise B
+/// is packed here block by block (each panel holds one depth block).
 void share(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_b, Index m0, Index m1, Index n0, Index n1, float* c,
            Index ldc, bool accumulate, float alpha) {
   const Index k = A.op_cols();
   if (m0 >= m1 || n0 >= n1) return;
   ThreadBuffers& buffers = thread_buffers();
   const Index nc = n1 - n0, mc_max = std::min(kMc, round_up(m1 - m0, kMr));
-  float* a_block = buffers.a.reserve(static_cast<std::size_t>(mc_max * kKc));
+  const Index depth_block = packed_b ? kKeptKc : kKc;
+  float* a_block = buffers.a.reserve(static_cast<std::size_t>(mc_max * depth_block));
   float* b_own = packed_b ? nullptr : buffers.b.reserve(static_cast<std::size_t>(round_up(nc, kNr) * kKc));
-  for (Index p0 = 0; p0 < k; p0 += kKc) {
-    const Index kc = std::min(kKc, k - p0);
+  for (Index p0 = 0; p0 < k; p0 += depth_block) {
+    const Index kc = std::min(depth_block, k - p0);
     const float* b_block = packed_b ? packed_b->panels(p0, n0) : b_own;
+    const Index panel_depth = packed_b ? k : kc;  // floats between consecutive panels, per column
     if (!packed_b) pack_b(B, p0, kc, n0, nc, b_own);
     const bool overwrite = p0 == 0 && !accumulate;
     for (Index i0 = m0; i0 < m1; i0 += kMc) {
@@ -226,7 +234,7 @@ void share(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_
       pack_a(A, i0, mc, p0, kc, a_block);
       for (Index q0 = 0; q0 < nc; q0 += kNr) {
         const ColumnMasks mask(std::min(kNr, nc - q0));
-        const float* b_panel = b_block + q0 * kc;
+        const float* b_panel = b_block + q0 * panel_depth;
         for (Index r0 = 0; r0 < mc; r0 += kMr) {
           const Index rows = std::min(kMr, mc - r0);
           kMicroKernels[static_cast<std::size_t>(rows - 1)](kc, a_block + r0 * kc, b_panel, c + (i0 + r0) * ldc + n0 + q0, ldc,
@@ -250,14 +258,10 @@ void KeptPanels::pack(const GemmOperand& B, bool parallel) {
     data_ = fresh;
     capacity_ = need;
   }
-  const Index depth_blocks = (k_ + kKc - 1) / kKc, panels = padded / kNr;
-  parallel_for(depth_blocks * panels, parallel, [&](Index i) {
-    const Index p0 = i / panels * kKc, q0 = i % panels * kNr, kc = std::min(kKc, k_ - p0);
-    pack_b(B, p0, kc, q0, std::min(kNr, n_ - q0), data_ + p0 * padded + q0 * kc);
-  });
+  parallel_for(padded / kNr, parallel, [&](Index q) { pack_b(B, 0, k_, q * kNr, std::min(kNr, n_ - q * kNr), data_ + q * kNr * k_); });
 }
 
-const float* KeptPanels::panels(Index p0, Index j0) const { return data_ + p0 * round_up(n_, kNr) + j0 * std::min(kKc, k_ - p0); }
+const float* KeptPanels::panels(Index p0, Index j0) const { return data_ + j0 * k_ + p0 * kNr; }
 
 void avx512_gemm(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_b, float* c, Index ldc, bool accumulate, float alpha,
                  int threads) {

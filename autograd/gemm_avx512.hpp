@@ -43,7 +43,8 @@ class KeptPanels {
 
   /// Lays op(B) out in panels (on the OpenMP team when `parallel`); grows the buffer if needed.
   void pack(const GemmOperand& b, bool parallel);
-  /// The panels of depth block starting at p0, from column j0 (a multiple of the panel width) on.
+  /// Where the panel of columns j0.. (j0 a multiple of the panel width) reaches depth p0. Each
+  /// panel holds op(B)'s whole depth (k x width floats), so the next panel starts k x width on.
   const float* panels(Index p0, Index j0) const;
   std::size_t bytes() const { return capacity_ * sizeof(float); }
 

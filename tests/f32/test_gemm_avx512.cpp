@@ -60,9 +60,9 @@ TEST_CASE("AVX-512 products equal float64 products at every edge, transposition,
     Index m, n, k;
   };
   // Sizes at and around the tile (12 x 32), the transposes (16), the row block (144) and the
-  // depth block (256); 1 where a size can be 1, and an empty depth (C = 0).
+  // depth blocks (256; 1024 with kept panels); 1 where a size can be 1, and an empty depth (C = 0).
   const Shape shapes[] = {{1, 1, 1},     {12, 32, 16},  {13, 33, 17},   {11, 31, 15},  {7, 16, 300},
-                          {145, 65, 257}, {24, 100, 512}, {300, 47, 129}, {40, 257, 31}, {144, 64, 255}, {5, 40, 0}};
+                          {145, 65, 257}, {24, 100, 512}, {300, 47, 129}, {40, 257, 31}, {144, 64, 255}, {13, 40, 1100}, {5, 40, 0}};
   for (int threads : {1, 2})
     for (const Shape& s : shapes)
       for (bool ta : {false, true})
