@@ -2,7 +2,8 @@
 // tile, no heap in steady state.
 //
 // The loops, outermost first, for C (m,n) += alpha op(A) op(B) on one thread's share of C:
-//   pc: depth blocks of kKc          op(B)'s kc x n slice is packed into kNr-column panels
+//   pc: depth blocks of kKc          op(B)'s kc x n slice is packed into kNr-column panels (kept
+//                                    panels, already packed, use depth blocks of kKeptKc)
 //   ic: row blocks of kMc            op(A)'s mc x kc block is packed into kMr-row panels (in L2)
 //   jr: kNr-column panels of B       this panel, kc x kNr, stays in L1 while ...
 //   ir: kMr-row panels of A          ... the micro-kernel runs over every A panel of the block
