@@ -6,14 +6,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
-#include <cstdlib>
 #include <memory>
-#include <new>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "autograd/aligned_buffer.hpp"
 #include "autograd/gemm_avx512.hpp"
 #include "autograd/gemm_onednn.hpp"
 #include "autograd/parallel.hpp"
@@ -31,26 +30,9 @@ std::pair<Index, Index> thread_share(Index extent, int t, int nt) {
   return {lo, hi};
 }
 
-/// Per-thread packing buffers, grown on demand and kept (64-byte aligned).
+/// Per-thread packing buffers, grown on demand and kept.
 struct PackBuffers {
-  Real* a = nullptr;
-  Real* b = nullptr;
-  std::size_t a_size = 0, b_size = 0;
-  ~PackBuffers() {
-    std::free(a);
-    std::free(b);
-  }
-  static Real* grow(Real*& p, std::size_t& have, std::size_t need) {
-    if (need <= have) return p;
-    // Geometric growth from 1 MiB: a few reallocations early in a run, none in steady state.
-    need = std::max({need, 2 * have, std::size_t(1) << 18});
-    std::free(p);
-    std::size_t bytes = (need * sizeof(Real) + 63) / 64 * 64;
-    p = static_cast<Real*>(std::aligned_alloc(64, bytes));
-    if (p == nullptr) throw std::bad_alloc();
-    have = need;
-    return p;
-  }
+  AlignedBuffer<Real> a, b;
 };
 
 PackBuffers& pack_buffers() {
@@ -69,8 +51,8 @@ class Blocking : public Eigen::internal::level3_blocking<Real, Real> {
     this->m_nc = m;
     Eigen::internal::computeProductBlockingSizes<Real, Real, 1>(this->m_kc, this->m_mc, this->m_nc, Index(1));
     PackBuffers& pb = pack_buffers();
-    this->m_blockA = PackBuffers::grow(pb.a, pb.a_size, static_cast<std::size_t>(this->m_kc * this->m_mc));
-    this->m_blockB = PackBuffers::grow(pb.b, pb.b_size, static_cast<std::size_t>(this->m_kc * this->m_nc));
+    this->m_blockA = pb.a.grow(static_cast<std::size_t>(this->m_kc * this->m_mc));
+    this->m_blockB = pb.b.grow(static_cast<std::size_t>(this->m_kc * this->m_nc));
   }
 };
 
@@ -123,8 +105,7 @@ struct PackedOperand {
   GemmBackend format;  // the kernel whose layout this copy is in (eigen or avx512)
   Index n = 0, k = 0, mc = 0, kc = 0;
   std::vector<std::size_t> offsets;  // start of block (b, d) at offsets[b * depth_blocks() + d]
-  Real* packed = nullptr;
-  std::size_t capacity = 0;
+  AlignedBuffer<Real> packed;
   int uses = 0;        // in the current scope
   bool ready = false;  // `packed` holds this scope's values
   std::int64_t last_scope = 0;
@@ -135,7 +116,6 @@ struct PackedOperand {
 
   PackedOperand(const GemmOperand& b, GemmBackend format)
       : data(b.data), rows(b.rows), cols(b.cols), stride(b.stride), transposed(b.transposed), format(format) {}
-  ~PackedOperand() { std::free(packed); }
   PackedOperand(const PackedOperand&) = delete;
   PackedOperand& operator=(const PackedOperand&) = delete;
   bool is(const GemmOperand& b, GemmBackend f) const {
@@ -145,11 +125,11 @@ struct PackedOperand {
 #if SUHMO_HAVE_AVX512_GEMM
     if (format == GemmBackend::avx512) return panels.bytes();
 #endif
-    return capacity * sizeof(Real);
+    return packed.bytes();
   }
   Index row_blocks() const { return (n + mc - 1) / mc; }
   Index depth_blocks() const { return (k + kc - 1) / kc; }
-  const Real* block(Index b, Index d) const { return packed + offsets[static_cast<std::size_t>(b * depth_blocks() + d)]; }
+  const Real* block(Index b, Index d) const { return packed.data() + offsets[static_cast<std::size_t>(b * depth_blocks() + d)]; }
 };
 
 struct ConstantOperands {
@@ -219,15 +199,10 @@ void pack_operand(PackedOperand& p, Index m, Index n, Index k, int threads) {
       const std::size_t size = static_cast<std::size_t>(std::min(p.mc, n - b * p.mc) * std::min(p.kc, k - d * p.kc));
       total += (size + kAlign - 1) / kAlign * kAlign;
     }
-  if (total > p.capacity) {
-    std::free(p.packed);
-    p.packed = static_cast<Real*>(std::aligned_alloc(64, total * sizeof(Real)));
-    if (p.packed == nullptr) throw std::bad_alloc();
-    p.capacity = total;
-  }
+  Real* packed = p.packed.fit(total);
   parallel_for(blocks, threads > 1, [&](Index i) {
     const Index b = i / p.depth_blocks(), d = i % p.depth_blocks();
-    pack_block<LhsOrder>(p, b, d, p.packed + p.offsets[static_cast<std::size_t>(i)]);
+    pack_block<LhsOrder>(p, b, d, packed + p.offsets[static_cast<std::size_t>(i)]);
   });
   p.ready = true;
 }
@@ -240,8 +215,7 @@ void packed_share(const PackedOperand& p, const GemmOperand& A, Index b0, Index 
   Index kc = p.kc, mc = p.mc, nc = j1 - j0;
   ei::computeProductBlockingSizes<Real, Real>(kc, mc, nc, Index(1));
   nc = std::max<Index>(Traits::nr, std::min(nc, j1 - j0));
-  PackBuffers& pb = pack_buffers();
-  Real* block_b = PackBuffers::grow(pb.b, pb.b_size, static_cast<std::size_t>(p.kc * nc));
+  Real* block_b = pack_buffers().b.grow(static_cast<std::size_t>(p.kc * nc));
   const ConstMapper<RhsOrder> rhs(A.data, A.stride);
   const ResMapper res(c, ldc);
   ei::gemm_pack_rhs<Real, Index, ConstMapper<RhsOrder>, Traits::nr, RhsOrder> pack_rhs;

@@ -17,8 +17,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdlib>
-#include <new>
 #include <utility>
 
 #include "autograd/parallel.hpp"
@@ -46,33 +44,6 @@ constexpr Index kKeptKc = 4 * kKc;
 
 Index round_up(Index x, Index to) { return (x + to - 1) / to * to; }
 
-/// `count` floats, 64-byte aligned (the kernel's panel loads are aligned); release with std::free.
-float* aligned_floats(std::size_t count) {
-  float* p = static_cast<float*>(std::aligned_alloc(64, (count * sizeof(float) + 63) / 64 * 64));
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-
-/// A per-thread packing buffer that grows and is kept.
-struct Buffer {
-  float* data = nullptr;
-  std::size_t size = 0;
-  Buffer() = default;
-  Buffer(const Buffer&) = delete;
-  Buffer& operator=(const Buffer&) = delete;
-  ~Buffer() { std::free(data); }
-  float* reserve(std::size_t need) {
-    if (need <= size) return data;
-    // Geometric growth from 256 Ki floats: a few reallocations early in a run, none later.
-    need = std::max({need, 2 * size, std::size_t(1) << 18});
-    float* fresh = aligned_floats(need);
-    std::free(data);
-    data = fresh;
-    size = need;
-    return data;
-  }
-};
-
 /// Load/store masks of the two vectors of a kNr-wide row of which the first `cols` are real.
 struct ColumnMasks {
   __mmask16 lo, hi;
@@ -81,8 +52,9 @@ struct ColumnMasks {
         hi(static_cast<__mmask16>(cols >= 32 ? 0xFFFF : cols <= 16 ? 0 : (1u << (cols - 16)) - 1)) {}
 };
 
+/// Per-thread packing buffers (64-byte aligned: the kernel's panel loads are aligned).
 struct ThreadBuffers {
-  Buffer a, b;
+  AlignedBuffer<float> a, b;
 };
 ThreadBuffers& thread_buffers() {
   thread_local ThreadBuffers buffers;
@@ -222,8 +194,8 @@ void share(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_
   ThreadBuffers& buffers = thread_buffers();
   const Index nc = n1 - n0, mc_max = std::min(kMc, round_up(m1 - m0, kMr));
   const Index depth_block = packed_b ? kKeptKc : kKc;
-  float* a_block = buffers.a.reserve(static_cast<std::size_t>(mc_max * depth_block));
-  float* b_own = packed_b ? nullptr : buffers.b.reserve(static_cast<std::size_t>(round_up(nc, kNr) * kKc));
+  float* a_block = buffers.a.grow(static_cast<std::size_t>(mc_max * depth_block));
+  float* b_own = packed_b ? nullptr : buffers.b.grow(static_cast<std::size_t>(round_up(nc, kNr) * kKc));
   for (Index p0 = 0; p0 < k; p0 += depth_block) {
     const Index kc = std::min(depth_block, k - p0);
     const float* b_block = packed_b ? packed_b->panels(p0, n0) : b_own;
@@ -252,17 +224,11 @@ void KeptPanels::pack(const GemmOperand& B, bool parallel) {
   k_ = B.op_rows();
   n_ = B.op_cols();
   const Index padded = round_up(n_, kNr);
-  const std::size_t need = static_cast<std::size_t>(padded * k_);
-  if (need > capacity_) {
-    float* fresh = aligned_floats(need);
-    std::free(data_);
-    data_ = fresh;
-    capacity_ = need;
-  }
-  parallel_for(padded / kNr, parallel, [&](Index q) { pack_b(B, 0, k_, q * kNr, std::min(kNr, n_ - q * kNr), data_ + q * kNr * k_); });
+  float* data = storage_.fit(static_cast<std::size_t>(padded * k_));
+  parallel_for(padded / kNr, parallel, [&](Index q) { pack_b(B, 0, k_, q * kNr, std::min(kNr, n_ - q * kNr), data + q * kNr * k_); });
 }
 
-const float* KeptPanels::panels(Index p0, Index j0) const { return data_ + j0 * k_ + p0 * kNr; }
+const float* KeptPanels::panels(Index p0, Index j0) const { return storage_.data() + j0 * k_ + p0 * kNr; }
 
 void avx512_gemm(const GemmOperand& A, const GemmOperand& B, const KeptPanels* packed_b, float* c, Index ldc, bool accumulate, float alpha,
                  int threads) {

@@ -10,9 +10,7 @@
 // elsewhere gemm_backend_available(GemmBackend::avx512) is false and ad::gemm uses oneDNN or Eigen.
 #pragma once
 
-#include <cstddef>
-#include <cstdlib>
-
+#include "autograd/aligned_buffer.hpp"
 #include "autograd/gemm.hpp"
 #include "autograd/real.hpp"
 
@@ -36,21 +34,15 @@ namespace ad {
 /// (ConstantOperandScope in gemm.hpp). Packing is a copy, so products from it equal products from B.
 class KeptPanels {
  public:
-  KeptPanels() = default;
-  ~KeptPanels() { std::free(data_); }
-  KeptPanels(const KeptPanels&) = delete;
-  KeptPanels& operator=(const KeptPanels&) = delete;
-
   /// Lays op(B) out in panels (on the OpenMP team when `parallel`); grows the buffer if needed.
   void pack(const GemmOperand& b, bool parallel);
   /// Where the panel of columns j0.. (j0 a multiple of the panel width) reaches depth p0. Each
   /// panel holds op(B)'s whole depth (k x width floats), so the next panel starts k x width on.
   const float* panels(Index p0, Index j0) const;
-  std::size_t bytes() const { return capacity_ * sizeof(float); }
+  std::size_t bytes() const { return storage_.bytes(); }
 
  private:
-  float* data_ = nullptr;
-  std::size_t capacity_ = 0;
+  AlignedBuffer<float> storage_;
   Index k_ = 0, n_ = 0;
 };
 

@@ -11,6 +11,10 @@
 
 #if SUHMO_HAVE_ONEDNN
 #include <dnnl.h>
+
+#include <cstddef>
+
+#include "autograd/aligned_buffer.hpp"
 #include <omp.h>
 #endif
 
@@ -111,7 +115,6 @@ class ProductCache {
     }
     dnnl_stream_destroy(stream_);
     dnnl_engine_destroy(engine_);
-    std::free(scratch_);
   }
   ProductCache(const ProductCache&) = delete;
   ProductCache& operator=(const ProductCache&) = delete;
@@ -156,11 +159,11 @@ class ProductCache {
   }
 
   void execute(Product& p, const float* a, const float* b, float* c) {
-    if (p.scratch_bytes > scratch_bytes_) grow_scratch(p.scratch_bytes);
+    void* scratch = scratch_.fit(p.scratch_bytes);
     check(dnnl_memory_set_data_handle(p.a, const_cast<float*>(a)), "set_data_handle");
     check(dnnl_memory_set_data_handle(p.b, const_cast<float*>(b)), "set_data_handle");
     check(dnnl_memory_set_data_handle(p.c, c), "set_data_handle");
-    check(dnnl_memory_set_data_handle(p.scratch, scratch_), "set_data_handle");
+    check(dnnl_memory_set_data_handle(p.scratch, scratch), "set_data_handle");
     const dnnl_exec_arg_t args[] = {{DNNL_ARG_SRC, p.a}, {DNNL_ARG_WEIGHTS, p.b}, {DNNL_ARG_DST, p.c}, {DNNL_ARG_SCRATCHPAD, p.scratch}};
     check(dnnl_primitive_execute(p.primitive, stream_, 4, args), "primitive_execute");
   }
@@ -258,22 +261,12 @@ class ProductCache {
     return p;
   }
 
-  void grow_scratch(std::size_t bytes) {
-    bytes = (bytes + 63) / 64 * 64;
-    void* fresh = std::aligned_alloc(64, bytes);
-    if (!fresh) throw std::bad_alloc();
-    std::free(scratch_);
-    scratch_ = fresh;
-    scratch_bytes_ = bytes;
-  }
-
   dnnl_engine_t engine_ = nullptr;
   dnnl_stream_t stream_ = nullptr;
   std::unordered_map<ProductKey, Product, ProductKeyHash> products_;
   std::vector<PackedWeight> packed_;
   std::int64_t last_scope_seen_ = 0;
-  void* scratch_ = nullptr;  // shared by every primitive: one product runs at a time per thread
-  std::size_t scratch_bytes_ = 0;
+  AlignedBuffer<std::byte> scratch_;  // shared by every primitive: one product runs at a time per thread
 };
 
 ProductCache& product_cache() {
