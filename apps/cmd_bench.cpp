@@ -239,7 +239,7 @@ void bench_gemm_shapes(Json& js, bool quiet) {
 }
 
 // ---- the peer's iteration ------------------------------------------------------------------------
-void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double peak, const std::string& windows_file,
+void bench_peer_step(Json& js, Index H, Index B, int untimed_iters, int iters, double peak, const std::string& windows_file,
                      bool reuse_packed, bool quiet) {
   bench::PeerConfig cfg;
   cfg.hidden = H;
@@ -248,21 +248,21 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
   js.num("reuse_packed_weights", reuse_packed ? 1 : 0);
   bench::PeerGAN gan(cfg);
   if (!windows_file.empty()) gan.preset_windows(read_windows(windows_file));
-  std::vector<double> warm_ms;
-  for (int i = 0; i < warmup; ++i) {
+  std::vector<double> untimed_ms;
+  for (int i = 0; i < untimed_iters; ++i) {
     auto t0 = Clock::now();
     gan.iteration();
-    warm_ms.push_back(1e3 * seconds_since(t0));
+    untimed_ms.push_back(1e3 * seconds_since(t0));
   }
   // Steady state means every buffer at its final size: the tape's arena grows with the longest
   // window, and a weight is kept in packed form for the thin products of the shortest ones. A
   // drawn warm-up may meet neither, so it ends with both (outside the window draws, which stay
   // those of the peer's run).
-  if (warmup > 0)
+  if (untimed_iters > 0)
     for (Index tau : {bench::kShortestWindow, cfg.frames}) {
       auto t0 = Clock::now();
       gan.iteration_at(tau);
-      warm_ms.push_back(1e3 * seconds_since(t0));
+      untimed_ms.push_back(1e3 * seconds_since(t0));
     }
   std::vector<double> ms, flops, taus;
   ms.reserve(static_cast<std::size_t>(iters));
@@ -289,12 +289,12 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
   js.num("B", static_cast<double>(B));
   js.num("T", static_cast<double>(cfg.frames));
   js.num("iters", iters);
-  js.num("warmup", warmup);
+  js.num("untimed_iters", untimed_iters);
   js.num("median_ms", median(ms));
   js.num("min_ms", *std::min_element(ms.begin(), ms.end()));
   js.num("max_ms", *std::max_element(ms.begin(), ms.end()));
   js.raw("times_ms", json_array(ms, 5));
-  js.raw("warmup_ms", json_array(warm_ms, 5));
+  js.raw("untimed_ms", json_array(untimed_ms, 5));
   js.raw("taus", json_array(taus, 3));
   js.num("gemm_gflop_per_iter_mean", std::accumulate(flops.begin(), flops.end(), 0.0) / iters / 1e9);
   js.num("gemm_gflops", gflops);
@@ -325,7 +325,7 @@ void bench_peer_step(Json& js, Index H, Index B, int warmup, int iters, double p
 }
 
 // ---- the SUHMo trainer's own step (extra) --------------------------------------------------------
-void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int warmup, int iters, bool quiet) {
+void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int untimed_iters, int iters, bool quiet) {
   data::SynthOptions so;
   so.clips = 8;
   so.frames = 200;
@@ -336,7 +336,7 @@ void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int w
   models::TrainConfig tc;
   tc.batch = static_cast<int>(B);
   models::Trainer trainer(mc, tc, data::synthesise(so));
-  for (int i = 0; i < warmup; ++i) trainer.step();
+  for (int i = 0; i < untimed_iters; ++i) trainer.step();
   std::vector<double> ms;
   ms.reserve(static_cast<std::size_t>(iters));
   const std::int64_t blocks0 = heap_blocks();
@@ -419,7 +419,7 @@ int run_bench(int argc, char** argv) {
       ("hidden", "hidden size H", cxxopts::value<int>()->default_value("256"))
       ("batch", "batch B (even)", cxxopts::value<int>()->default_value("32"))
       ("iters", "timed iterations", cxxopts::value<int>()->default_value("10"))
-      ("warmup", "untimed iterations first (the peer model adds one at the shortest and one at the longest windows)", cxxopts::value<int>()->default_value("3"))
+      ("untimed-iters", "iterations run before the timed ones, not timed (the peer model adds one at the shortest and one at the longest windows)", cxxopts::value<int>()->default_value("3"))
       ("threads", "OpenMP / Eigen threads", cxxopts::value<int>()->default_value("2"))
       ("variant", "rnn|transformer (--model suhmo, --generate)", cxxopts::value<std::string>()->default_value("rnn"))
       ("model", "peer (the PyTorch peer's model) | suhmo (the SUHMo trainer's step)", cxxopts::value<std::string>()->default_value("peer"))
@@ -447,9 +447,9 @@ int run_bench(int argc, char** argv) {
   }
   const int threads = a["threads"].as<int>();
   const Index H = a["hidden"].as<int>(), B = a["batch"].as<int>();
-  const int iters = a["iters"].as<int>(), warmup = a["warmup"].as<int>();
-  if (threads < 1 || H < 1 || B < 2 || B % 2 || iters < 1 || warmup < 0)
-    throw UsageError("--threads >= 1, --hidden >= 1, --batch even >= 2, --iters >= 1, --warmup >= 0");
+  const int iters = a["iters"].as<int>(), untimed_iters = a["untimed-iters"].as<int>();
+  if (threads < 1 || H < 1 || B < 2 || B % 2 || iters < 1 || untimed_iters < 0)
+    throw UsageError("--threads >= 1, --hidden >= 1, --batch even >= 2, --iters >= 1, --untimed-iters >= 0");
   const std::string model = a["model"].as<std::string>(), variant_s = a["variant"].as<std::string>();
   const models::Variant variant = models::parse_variant(variant_s);
   omp_set_num_threads(threads);
@@ -485,9 +485,9 @@ int run_bench(int argc, char** argv) {
     if (model == "peer") {
       if (variant != models::Variant::Rnn) throw UsageError("the peer's model is the RNN one: --variant transformer needs --model suhmo");
       js.str("model", "peer");
-      bench_peer_step(js, H, B, warmup, iters, peak, a["windows"].as<std::string>(), a["reuse-packed"].as<bool>(), quiet);
+      bench_peer_step(js, H, B, untimed_iters, iters, peak, a["windows"].as<std::string>(), a["reuse-packed"].as<bool>(), quiet);
     } else if (model == "suhmo") {
-      bench_suhmo_step(js, H, B, variant, warmup, iters, quiet);
+      bench_suhmo_step(js, H, B, variant, untimed_iters, iters, quiet);
     } else {
       throw UsageError("--model must be peer or suhmo");
     }

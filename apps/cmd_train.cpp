@@ -1,6 +1,8 @@
 // suhmo train: trains SUHMo (either variant, or a baseline/ablation) into a run directory, with
 // progress on the terminal, a CSV of every loss, atomic checkpoints, --resume, and a clean stop
 // on SIGINT/SIGTERM (checkpoint saved) or on a non-finite loss (last good checkpoint kept).
+// The model and training settings and their flags come from the tables in models/ (see
+// models/model_settings.inc); this file adds the flags that drive a run and the presets.
 #include <unistd.h>
 
 #include <atomic>
@@ -9,9 +11,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "apps/run_dir.hpp"
+#include "apps/settings_cli.hpp"
 #include "data/atomic_file.hpp"
 #include "data/dataset.hpp"
 #include "data/synth.hpp"
@@ -27,44 +33,81 @@ using models::TrainConfig;
 std::atomic<int> g_stop_signal{0};
 extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
 
-/// The two presets. `paper` is the paper's setting (§4.1); `cpu` is sized so that 2 cores train
-/// a model that moves like the data in about half an hour (see docs/training.md).
-void apply_preset(const std::string& preset, ModelConfig& m, TrainConfig& t) {
-  if (preset == "paper") {
-    m.hidden = 1024;
-    m.embed = 1024;
-    m.embed_d = 128;
-    t.batch = 120;
-    t.lr_g = 2e-5;
-    t.lr_d = 1e-5;
-    t.lr_step = 60000;
-    t.lr_gamma = 0.1;
-    t.iters = 90000;
-  } else if (preset == "cpu") {
-    // Measured (docs/training.md): at hidden 128 / batch 32, 400 iterations left faces that
-    // grow 30x over 400 frames; hidden 64 / batch 16 at 2.5x the learning rates reached a face
-    // that keeps its size (0.4-1.6x) and moves at the data's speed by 3000 iterations. The
-    // anchor input and the burn-in cut the 400-frame drift of both variants (RNN: 20x -> 5x;
-    // Transformer: 2.3x -> 1.16x) without slowing the motion down; 24 velocity modes keep the
-    // face's shape for 400 frames (without them it degrades within 20-40), at the price of
-    // motion 4x slower than the data's. Velocity moment matching (weight 3) brings the speed back
-    // to the data's, and mean reversion 0.01 stops the slow zoom it otherwise brings (2026-12-16).
-    m.hidden = 64;
-    m.anchor_input = true;
-    m.velocity_modes = 24;
-    t.burn_in = 360;
-    m.embed = 64;
-    m.embed_d = 32;
-    t.batch = 16;
-    t.lr_g = 5e-4;
-    t.lr_d = 2e-4;
-    t.iters = 6000;
-    t.lambda_speed = 3;
-    m.mean_reversion = 0.01;
-    t.keep_every = 1000;
-  } else {
-    throw UsageError("--preset must be 'cpu' or 'paper', got '" + preset + "'");
+/// A preset: values for settings of either configuration, applied before the flags (which
+/// override them). docs/training.md has the measurements behind the cpu preset.
+struct Preset {
+  const char* name;
+  const char* purpose;
+  std::vector<std::pair<const char*, const char*>> values;
+};
+
+const std::vector<Preset>& presets() {
+  static const std::vector<Preset> list{
+      {"cpu",
+       "sized so that 2 cores train a model that moves like the data in about half an hour",
+       {{"hidden", "64"}, {"embed", "64"}, {"embed_d", "32"}, {"d_variant", "rnn"}, {"anchor_input", "1"}, {"velocity_modes", "24"},
+        {"mean_reversion", "0.01"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
+        {"lambda_speed", "3"}, {"keep_every", "1000"}}},
+      {"paper",
+       "the paper's setting (section 4.1)",
+       {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},
+        {"lr_step", "60000"}, {"lr_gamma", "0.1"}, {"iters", "90000"}}},
+  };
+  return list;
+}
+
+/// A preset's values that describe the full model, not a baseline: when the baseline is asked for
+/// on the command line, these go back to their defaults unless they are given too. The delta
+/// baseline predicts offsets, so velocity modes and mean reversion do not apply to it; the
+/// L2-only baseline is the L2 term alone, without moment matching.
+struct BaselineReset {
+  const char* key;
+  const char* value;
+  std::vector<const char*> resets;
+};
+const std::vector<BaselineReset> kBaselineResets{
+    {"delta", "1", {"velocity_modes", "mean_reversion"}},
+    {"adversarial", "0", {"lambda_speed"}},
+};
+
+/// Sets `key` in whichever configuration has it; false when neither does.
+bool set_setting(ModelConfig& m, TrainConfig& t, const std::string& key, const std::string& value) {
+  if (const auto* s = models::find_setting(ModelConfig::settings(), key)) {
+    s->set(m, value);
+    return true;
   }
+  if (const auto* s = models::find_setting(TrainConfig::settings(), key)) {
+    s->set(t, value);
+    return true;
+  }
+  return false;
+}
+
+std::string setting_value(const ModelConfig& m, const TrainConfig& t, const std::string& key) {
+  if (const auto* s = models::find_setting(ModelConfig::settings(), key)) return s->get(m);
+  if (const auto* s = models::find_setting(TrainConfig::settings(), key)) return s->get(t);
+  throw std::logic_error("no setting '" + key + "'");
+}
+
+void apply_preset(const std::string& name, ModelConfig& m, TrainConfig& t) {
+  for (const Preset& p : presets())
+    if (name == p.name) {
+      for (const auto& [key, value] : p.values)
+        if (!set_setting(m, t, key, value)) throw std::logic_error(std::string("preset ") + p.name + ": no setting '" + key + "'");
+      return;
+    }
+  std::string names;
+  for (const Preset& p : presets()) names += (names.empty() ? "'" : " or '") + std::string(p.name) + "'";
+  throw UsageError("--preset must be " + names + ", got '" + name + "'");
+}
+
+/// "; cpu preset: 64" for the help of a setting that presets change.
+std::string preset_note(const std::string& key) {
+  std::string note;
+  for (const Preset& p : presets())
+    for (const auto& [k, value] : p.values)
+      if (key == k) note += std::string("; ") + p.name + " preset: " + value;
+  return note;
 }
 
 std::string format_duration(double seconds) {
@@ -123,257 +166,234 @@ void save(const std::string& run, const models::Trainer& trainer) {
   nn::save_checkpoint(checkpoint_path(run), trainer.checkpoint());
 }
 
-int run_train(int argc, char** argv) {
-  cxxopts::Options opts(argv[0], "Train SUHMo. Without --data, trains on the built-in synthetic dataset.");
+/// Everything `suhmo train` was asked to do.
+struct TrainRun {
+  std::string dir;
+  bool resume = false;
+  ModelConfig model;
+  TrainConfig train;
+  std::string data_dir, split;
+  long long checkpoint_every = 200;
+  double time_budget = 0;
+  bool quiet = false;
+};
+
+cxxopts::Options train_options(const char* program) {
+  cxxopts::Options opts(program, "Train SUHMo. Without --data, trains on the built-in synthetic dataset.");
+  std::string preset_help = "values for many settings, overridden by their flags:";
+  for (const Preset& p : presets()) preset_help += std::string(" ") + p.name + " = " + p.purpose + ",";
+  preset_help.pop_back();
   // clang-format off
   opts.add_options()
     ("data", "dataset folder (.npy tracks + optional manifest.csv); default: built-in synthetic data", cxxopts::value<std::string>())
     ("split", "manifest split to train on", cxxopts::value<std::string>()->default_value("train"))
     ("out", "run directory (checkpoint.bin, losses.csv)", cxxopts::value<std::string>())
-    ("resume", "continue the run in --out from its checkpoint")
-    ("preset", "cpu (default: 2-core sized) or paper (hidden 1024, batch 120, lr 2e-5/1e-5, decay x0.1 at 60k)", cxxopts::value<std::string>()->default_value("cpu"))
-    ("variant", "rnn or transformer", cxxopts::value<std::string>()->default_value("rnn"))
-    ("d-variant", "sequence discriminators: rnn or transformer (default: the same as --variant)", cxxopts::value<std::string>())
-    ("hidden", "LSTM hidden / MLP width", cxxopts::value<int>())
-    ("embed", "Transformer G embedding width", cxxopts::value<int>())
-    ("embed-d", "Transformer D embedding width", cxxopts::value<int>())
-    ("anchor", "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper; on in the cpu preset)")
-    ("no-anchor", "turn the anchor input off (the paper's generator)")
-    ("no-head-skip", "Transformer G: the head sees the attention output only (before 2026-12-15)")
-    ("mean-reversion", "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper)", cxxopts::value<double>())
-    ("velocity-modes", "G's velocity is a combination of the K principal directions of real velocities (0 = free, the paper; cpu preset: 24)", cxxopts::value<int>())
-    ("attention-window", "Transformer G attends to the last N steps (0 = all, the paper; default 64)", cxxopts::value<int>())
-    ("batch", "sequences per step (even)", cxxopts::value<int>())
-    ("iters", "total iterations", cxxopts::value<long long>())
-    ("lr-g", "generator learning rate", cxxopts::value<double>())
-    ("lr-d", "discriminator learning rate", cxxopts::value<double>())
-    ("lr-step", "decay both learning rates every N iterations (0 = never)", cxxopts::value<long long>())
-    ("lr-gamma", "learning-rate decay factor", cxxopts::value<double>())
-    ("clip", "global gradient-norm clip (0 = off)", cxxopts::value<double>())
-    ("lambda-l2", "weight of the L2 term to the real continuation", cxxopts::value<double>())
-    ("lambda-rec", "weight of the reconstruction L2 on observed frames (authors' code: 1e-3)", cxxopts::value<double>())
-    ("speed-match", "weight of the velocity moment-matching term (not in the paper; 0 = off): the mean and second moment of G's velocities along the data's principal directions are pulled to the data's; cpu preset: 3", cxxopts::value<double>())
-    ("ema", "keep an exponential moving average of G's weights with this decay, used by generate/eval (not in the paper; 0 = off)", cxxopts::value<double>())
-    ("warmup", "first N iterations: G trained by the L2 term alone (D trains meanwhile)", cxxopts::value<long long>())
-    ("burn-in", "anti-drift: in a share of the steps G first free-runs up to N frames without gradients (0 = off, the paper; cpu preset: 360)", cxxopts::value<int>())
-    ("burn-in-share", "share of the steps with a burn-in (default 0.5)", cxxopts::value<double>())
-    ("pred-len", "generated frames per training sequence", cxxopts::value<int>())
-    ("max-observed", "up to this many real frames before generating", cxxopts::value<int>())
-    ("windows", "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)", cxxopts::value<std::string>())
-    ("windows-per-step", "random windows per D evaluation", cxxopts::value<int>())
-    ("l2-only", "baseline: L2 loss only, no discriminators")
-    ("delta", "baseline: offsets from the first frame instead of velocities (rnn)")
-    ("one-sample-d", "ablation: the joint D is replaced by a second marginal D")
-    ("one-sample-g", "ablation: no pair mixing in the generator")
-    ("zero-init", "RNN G starts from a zero state instead of the learned initial state")
-    ("no-spectral-norm-d", "no spectral normalisation in the discriminators' MLPs")
-    ("spectral-norm-g", "spectral normalisation on the generator head too (authors' code)")
-    ("same-track-pairs", "pairs are two windows of the same track (default: random pairs)")
-    ("no-augment", "no rescale/translation/mirror augmentation")
-    ("centre-frames", "VoxCeleb2-style per-frame centring (removes head translation)")
-    ("seed", "random seed", cxxopts::value<unsigned long long>()->default_value("1"))
+    ("resume", "continue the run in --out from its checkpoint (only --iters and --keep-every may change)")
+    ("preset", preset_help, cxxopts::value<std::string>()->default_value("cpu"))
     ("threads", "OpenMP threads (0 = OMP_NUM_THREADS or all cores)", cxxopts::value<int>()->default_value("0"))
     ("checkpoint-every", "iterations between checkpoints", cxxopts::value<long long>()->default_value("200"))
-    ("keep-every", "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER (a run directory each, for generate/eval "
-                   "and scripts/select_snapshot.py; 0 = none; cpu preset: 1000; on --resume it may change)",
-     cxxopts::value<long long>())
     ("time-budget", "stop (with a checkpoint) after this many seconds of training", cxxopts::value<double>()->default_value("0"))
     ("quiet", "no progress lines")
     ("h,help", "show this help");
   // clang-format on
+  add_setting_options(opts, "Model", ModelConfig::settings(), preset_note);
+  add_setting_options(opts, "Training", TrainConfig::settings(), preset_note);
+  return opts;
+}
+
+/// The configuration of a resumed run: its checkpoint's.
+void read_checkpoint_configuration(TrainRun& run) {
+  const std::string path = checkpoint_path(run.dir);
+  if (!fs::exists(path)) throw std::runtime_error(path + ": nothing to resume (no checkpoint)");
+  nn::Checkpoint c = nn::load_checkpoint(path);
+  if (c.kind != models::kCheckpointKind) throw nn::CheckpointError(path + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
+  auto it = c.extra.find("train_config");
+  if (it == c.extra.end()) throw nn::CheckpointError(path + ": no training configuration");
+  try {
+    run.model = ModelConfig::parse(c.config);
+    run.train = TrainConfig::parse(it->second);
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(path + ": " + e.what());
+  }
+}
+
+/// The configuration of a new run: the preset, then the flags, then the baseline resets.
+void configure_new_run(const cxxopts::ParseResult& a, TrainRun& run) {
+  if (fs::exists(checkpoint_path(run.dir)))
+    throw UsageError(run.dir + " already holds a run (checkpoint.bin); use --resume to continue it or another --out");
+  apply_preset(a["preset"].as<std::string>(), run.model, run.train);
+  copy_setting_flags(a, ModelConfig::settings(), run.model, false);
+  copy_setting_flags(a, TrainConfig::settings(), run.train, false);
+  const ModelConfig defaults_m;
+  const TrainConfig defaults_t;
+  for (const BaselineReset& r : kBaselineResets)
+    if (setting_value(run.model, run.train, r.key) == r.value)
+      for (const char* key : r.resets)
+        if (!flag_given(a, key)) set_setting(run.model, run.train, key, setting_value(defaults_m, defaults_t, key));
+}
+
+TrainRun configure(const cxxopts::ParseResult& a) {
+  if (!a.count("out")) throw UsageError("--out RUNDIR is required");
+  TrainRun run;
+  run.dir = a["out"].as<std::string>();
+  run.resume = a.count("resume") > 0;
+  set_threads(a["threads"].as<int>());
+  if (run.resume) {
+    if (a.count("preset")) throw UsageError("--preset cannot change on --resume (the run's configuration is in its checkpoint)");
+    read_checkpoint_configuration(run);
+    copy_setting_flags(a, ModelConfig::settings(), run.model, true);
+    copy_setting_flags(a, TrainConfig::settings(), run.train, true);
+  } else {
+    configure_new_run(a, run);
+  }
+  try {
+    run.model.validate();
+    run.train.validate();
+  } catch (const models::SettingError& e) {
+    throw usage_error(e);
+  }
+  run.checkpoint_every = a["checkpoint-every"].as<long long>();
+  require_range<long long>("checkpoint-every", run.checkpoint_every, 1, 1000000000);
+  run.time_budget = a["time-budget"].as<double>();
+  if (run.time_budget < 0) throw UsageError("--time-budget must be >= 0");
+  run.quiet = a.count("quiet") > 0;
+  run.split = a["split"].as<std::string>();
+  if (a.count("data")) run.data_dir = a["data"].as<std::string>();
+  return run;
+}
+
+/// The trainer, from the run's checkpoint (CSV cut back to it) or fresh (a new CSV and an
+/// iteration-0 checkpoint, so a run directory always holds a loadable checkpoint).
+std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
+  fs::create_directories(run.dir);
+  if (run.data_dir.empty()) {
+    run.data_dir = synth_data_path(run.dir);
+    if (!fs::exists(run.data_dir + "/manifest.csv")) {
+      data::SynthSummary s = data::write_synthetic_dataset(run.data_dir, data::SynthOptions{});
+      std::printf("built-in synthetic data: %d clips of %d frames in %s\n", s.clips, s.frames, run.data_dir.c_str());
+    }
+  }
+  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, data::load_dataset(run.data_dir, run.split));
+  if (run.resume) {
+    trainer->restore(nn::load_checkpoint(checkpoint_path(run.dir)));
+    truncate_csv(losses_path(run.dir), trainer->iteration());
+    std::printf("resuming %s at iteration %lld of %lld\n", run.dir.c_str(), static_cast<long long>(trainer->iteration()),
+                static_cast<long long>(run.train.iters));
+  } else {
+    data::write_file_atomic(losses_path(run.dir), kCsvHeader);
+    save(run.dir, *trainer);
+  }
+  const ModelConfig& m = run.model;
+  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s]\n", models::to_string(m.variant),
+              m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "", m.joint_d ? "" : ", one-sample D",
+              m.pair_g ? "" : ", one-sample G", m.hidden, run.train.batch, static_cast<long long>(run.train.iters),
+              run.data_dir.c_str(), run.split.c_str());
+  return trainer;
+}
+
+/// GAN quality moves up and down during training: snapshots let a model be selected on held-out
+/// data afterwards (scripts/select_snapshot.py), not just the last one taken.
+void keep_snapshot(const std::string& run, const models::Trainer& trainer) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%08lld", static_cast<long long>(trainer.iteration()));
+  const std::string dir = run + "/snapshots/" + name;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+  nn::save_checkpoint(checkpoint_path(dir), trainer.checkpoint());
+}
+
+/// How the training loop ended.
+struct LoopEnd {
+  enum class Reason { Done, NonFinite, Signal, TimeBudget } reason = Reason::Done;
+  models::StepStats last;       ///< the step that ended it (NonFinite)
+  std::int64_t last_saved = 0;  ///< iteration of the checkpoint on disk
+  double seconds = 0;
+};
+
+LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  std::ofstream csv(losses_path(run.dir), std::ios::app);
+  if (!csv) throw std::runtime_error("cannot open " + losses_path(run.dir) + " for appending");
+  const bool tty = isatty(fileno(stdout));
+  const std::int64_t iters = run.train.iters, keep_every = run.train.keep_every;
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  const std::int64_t first = trainer.iteration();
+  LoopEnd end;
+  end.last_saved = first;
+  while (trainer.iteration() < iters) {
+    models::StepStats s = trainer.step();
+    if (!s.finite()) {
+      end.reason = LoopEnd::Reason::NonFinite;
+      end.last = s;
+      break;
+    }
+    csv << csv_row(s, elapsed());
+    const std::int64_t done = trainer.iteration() - first;
+    const bool last = trainer.iteration() == iters;
+    if (trainer.iteration() % run.checkpoint_every == 0 || last) {
+      flush_csv(csv, run.dir, end.last_saved);
+      save(run.dir, trainer);
+      end.last_saved = trainer.iteration();
+    }
+    if (keep_every > 0 && trainer.iteration() % keep_every == 0) keep_snapshot(run.dir, trainer);
+    if (!run.quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
+      double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
+      std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
+                  tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate,
+                  format_duration(static_cast<double>(iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(), s.d_loss,
+                  s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
+      std::fflush(stdout);
+    }
+    if (g_stop_signal != 0 || (run.time_budget > 0 && elapsed() >= run.time_budget)) {
+      flush_csv(csv, run.dir, end.last_saved);
+      save(run.dir, trainer);
+      end.last_saved = trainer.iteration();
+      end.reason = g_stop_signal != 0 ? LoopEnd::Reason::Signal : LoopEnd::Reason::TimeBudget;
+      break;
+    }
+  }
+  end.seconds = elapsed();
+  return end;
+}
+
+/// The closing line and the exit code: 0 when done or out of time, 1 on a non-finite loss,
+/// 128 + the signal when stopped by one.
+int report(const char* program, const TrainRun& run, const models::Trainer& trainer, const LoopEnd& end) {
+  switch (end.reason) {
+    case LoopEnd::Reason::NonFinite:
+      std::fprintf(stderr, "%s: error: non-finite loss at iteration %lld (D %g, G %g); stopped, the last good checkpoint "
+                   "(iteration %lld) is kept in %s\n", program, static_cast<long long>(end.last.iteration), end.last.d_loss,
+                   end.last.g_loss, static_cast<long long>(end.last_saved), checkpoint_path(run.dir).c_str());
+      return 1;
+    case LoopEnd::Reason::Signal:
+    case LoopEnd::Reason::TimeBudget: {
+      const bool signalled = end.reason == LoopEnd::Reason::Signal;
+      std::printf("\n%s at iteration %lld; checkpoint saved in %s (continue with --resume)\n",
+                  signalled ? "interrupted" : "time budget reached", static_cast<long long>(trainer.iteration()), run.dir.c_str());
+      return signalled ? 128 + g_stop_signal : 0;
+    }
+    case LoopEnd::Reason::Done: break;
+  }
+  const bool tty = isatty(fileno(stdout));
+  std::printf("%sdone: %lld iterations in %s; model in %s\n", tty && !run.quiet ? "\n" : "",
+              static_cast<long long>(trainer.iteration()), format_duration(end.seconds).c_str(), run.dir.c_str());
+  return 0;
+}
+
+int run_train(int argc, char** argv) {
+  cxxopts::Options opts = train_options(argv[0]);
   auto a = parse_strict(opts, argc, argv);
   if (a.count("help")) {
     std::printf("%s\n", opts.help().c_str());
     return 0;
   }
-  if (!a.count("out")) throw UsageError("--out RUNDIR is required");
-  const std::string run = a["out"].as<std::string>();
-  set_threads(a["threads"].as<int>());
-  const bool resume = a.count("resume") > 0;
-
-  ModelConfig m;
-  TrainConfig t;
-  if (resume) {
-    if (!fs::exists(checkpoint_path(run))) throw std::runtime_error(checkpoint_path(run) + ": nothing to resume (no checkpoint)");
-    nn::Checkpoint c = nn::load_checkpoint(checkpoint_path(run));
-    if (c.kind != models::kCheckpointKind)
-      throw nn::CheckpointError(checkpoint_path(run) + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
-    auto it = c.extra.find("train_config");
-    if (it == c.extra.end()) throw nn::CheckpointError(checkpoint_path(run) + ": no training configuration");
-    try {
-      m = ModelConfig::parse(c.config);
-      t = TrainConfig::parse(it->second);
-    } catch (const std::invalid_argument& e) {
-      throw nn::CheckpointError(checkpoint_path(run) + ": " + e.what());
-    }
-    // Every flag of the run's configuration; only --iters (and how the run is driven) may change.
-    for (const char* flag : {"preset", "variant", "d-variant", "hidden", "embed", "embed-d", "attention-window", "anchor", "no-anchor",
-                             "no-head-skip", "mean-reversion", "velocity-modes", "batch", "lr-g", "lr-d", "lr-step", "lr-gamma", "clip",
-                             "lambda-l2", "lambda-rec", "speed-match", "ema", "warmup", "windows", "windows-per-step", "pred-len",
-                             "max-observed", "burn-in", "burn-in-share", "l2-only", "delta", "one-sample-d", "one-sample-g", "zero-init",
-                             "no-spectral-norm-d", "spectral-norm-g", "same-track-pairs", "no-augment", "centre-frames", "seed"})
-      if (a.count(flag)) throw UsageError(std::string("--") + flag + " cannot change on --resume (the run's configuration is in its checkpoint)");
-    if (a.count("iters")) t.iters = a["iters"].as<long long>();
-  } else {
-    if (fs::exists(checkpoint_path(run)))
-      throw UsageError(run + " already holds a run (checkpoint.bin); use --resume to continue it or another --out");
-    apply_preset(a["preset"].as<std::string>(), m, t);
-    try {
-      m.variant = models::parse_variant(a["variant"].as<std::string>());
-      if (a.count("d-variant")) m.d_variant = models::parse_variant(a["d-variant"].as<std::string>());
-      // cpu preset: LSTM sequence discriminators for both variants (measured, docs/training.md:
-      // with Transformer discriminators the Transformer G settles on slow motion).
-      else if (a["preset"].as<std::string>() == "cpu") m.d_variant = models::Variant::Rnn;
-      if (a.count("windows")) m.windows = models::parse_window_mode(a["windows"].as<std::string>());
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(e.what());
-    }
-    if (a.count("hidden")) m.hidden = a["hidden"].as<int>();
-    if (a.count("embed")) m.embed = a["embed"].as<int>();
-    if (a.count("embed-d")) m.embed_d = a["embed-d"].as<int>();
-    if (a.count("attention-window")) m.attention_window = a["attention-window"].as<int>();
-    if (a.count("pred-len")) m.pred_len = a["pred-len"].as<int>();
-    if (a.count("max-observed")) m.max_observed = a["max-observed"].as<int>();
-    if (a.count("windows-per-step")) m.windows_per_step = a["windows-per-step"].as<int>();
-    m.adversarial = !a.count("l2-only");
-    m.delta = a.count("delta") > 0;
-    m.joint_d = !a.count("one-sample-d");
-    m.pair_g = !a.count("one-sample-g");
-    if (a.count("anchor") && a.count("no-anchor")) throw UsageError("--anchor and --no-anchor contradict each other");
-    if (a.count("anchor")) m.anchor_input = true;
-    if (a.count("no-anchor")) m.anchor_input = false;
-    if (a.count("no-head-skip")) m.head_skip = false;
-    if (a.count("mean-reversion")) m.mean_reversion = a["mean-reversion"].as<double>();
-    if (a.count("velocity-modes")) m.velocity_modes = a["velocity-modes"].as<int>();
-    // The delta baseline predicts offsets, not velocities: the preset's velocity modes do not
-    // apply to it (asking for them explicitly is refused by ModelConfig::validate).
-    if (m.delta && !a.count("velocity-modes")) m.velocity_modes = 0;
-    if (m.delta && !a.count("mean-reversion")) m.mean_reversion = 0;  // likewise
-    m.learned_init = !a.count("zero-init");
-    m.spectral_norm_d = !a.count("no-spectral-norm-d");
-    m.spectral_norm_g = a.count("spectral-norm-g") > 0;
-    if (a.count("batch")) t.batch = a["batch"].as<int>();
-    if (a.count("iters")) t.iters = a["iters"].as<long long>();
-    if (a.count("lr-g")) t.lr_g = a["lr-g"].as<double>();
-    if (a.count("lr-d")) t.lr_d = a["lr-d"].as<double>();
-    if (a.count("lr-step")) t.lr_step = a["lr-step"].as<long long>();
-    if (a.count("lr-gamma")) t.lr_gamma = a["lr-gamma"].as<double>();
-    if (a.count("clip")) t.clip = a["clip"].as<double>();
-    if (a.count("lambda-l2")) t.lambda_l2 = a["lambda-l2"].as<double>();
-    if (a.count("lambda-rec")) t.lambda_rec = a["lambda-rec"].as<double>();
-    if (a.count("ema")) t.ema_decay = a["ema"].as<double>();
-    if (a.count("speed-match")) t.lambda_speed = a["speed-match"].as<double>();
-    // The L2-only baseline is trained by the L2 term alone: the preset's moment matching would
-    // make it another model (asked for explicitly, it is kept).
-    if (!m.adversarial && !a.count("speed-match")) t.lambda_speed = 0;
-    if (a.count("warmup")) t.warmup_iters = a["warmup"].as<long long>();
-    if (a.count("burn-in")) t.burn_in = a["burn-in"].as<int>();
-    if (a.count("burn-in-share")) t.burn_in_share = a["burn-in-share"].as<double>();
-    t.same_track_pairs = a.count("same-track-pairs") > 0;
-    t.augment = !a.count("no-augment");
-    t.centre_frames = a.count("centre-frames") > 0;
-    t.seed = a["seed"].as<unsigned long long>();
-  }
-  try {
-    m.validate();
-    t.validate();
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-  const long long every = a["checkpoint-every"].as<long long>();
-  require_range<long long>("checkpoint-every", every, 1, 1000000000);
-  if (a.count("keep-every")) {
-    t.keep_every = a["keep-every"].as<long long>();
-    require_range<long long>("keep-every", static_cast<long long>(t.keep_every), 0, 1000000000);
-  }
-  const long long keep_every = t.keep_every;
-  const double budget = a["time-budget"].as<double>();
-  if (budget < 0) throw UsageError("--time-budget must be >= 0");
-
-  fs::create_directories(run);
-  std::string data_dir, split = a["split"].as<std::string>();
-  if (a.count("data")) {
-    data_dir = a["data"].as<std::string>();
-  } else {
-    data_dir = synth_data_path(run);
-    if (!fs::exists(data_dir + "/manifest.csv")) {
-      data::SynthSummary s = data::write_synthetic_dataset(data_dir, data::SynthOptions{});
-      std::printf("built-in synthetic data: %d clips of %d frames in %s\n", s.clips, s.frames, data_dir.c_str());
-    }
-  }
-  std::vector<Track> tracks = data::load_dataset(data_dir, split);
-  models::Trainer trainer(m, t, std::move(tracks));
-  if (resume) {
-    trainer.restore(nn::load_checkpoint(checkpoint_path(run)));
-    truncate_csv(losses_path(run), trainer.iteration());
-    std::printf("resuming %s at iteration %lld of %lld\n", run.c_str(), static_cast<long long>(trainer.iteration()),
-                static_cast<long long>(t.iters));
-  } else {
-    data::write_file_atomic(losses_path(run), kCsvHeader);
-    save(run, trainer);  // iteration 0: a run directory always holds a loadable checkpoint
-  }
-  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s]\n",
-              models::to_string(m.variant), m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "",
-              m.joint_d ? "" : ", one-sample D", m.pair_g ? "" : ", one-sample G", m.hidden, t.batch,
-              static_cast<long long>(t.iters), data_dir.c_str(), split.c_str());
-
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
-  std::ofstream csv(losses_path(run), std::ios::app);
-  if (!csv) throw std::runtime_error("cannot open " + losses_path(run) + " for appending");
-  const bool tty = isatty(fileno(stdout));
-  const bool quiet = a.count("quiet") > 0;
-  const auto start = std::chrono::steady_clock::now();
-  const std::int64_t first = trainer.iteration();
-  std::int64_t last_saved = first;  // iteration of the checkpoint on disk
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-  while (trainer.iteration() < t.iters) {
-    models::StepStats s = trainer.step();
-    if (!s.finite()) {
-      std::fprintf(stderr, "%s: error: non-finite loss at iteration %lld (D %g, G %g); stopped, the last good checkpoint "
-                   "(iteration %lld) is kept in %s\n", argv[0], static_cast<long long>(s.iteration), s.d_loss, s.g_loss,
-                   static_cast<long long>(last_saved), checkpoint_path(run).c_str());
-      return 1;
-    }
-    csv << csv_row(s, elapsed());
-    const std::int64_t done = trainer.iteration() - first;
-    const bool last = trainer.iteration() == t.iters;
-    if (trainer.iteration() % every == 0 || last) {
-      flush_csv(csv, run, last_saved);
-      save(run, trainer);
-      last_saved = trainer.iteration();
-    }
-    if (keep_every > 0 && trainer.iteration() % keep_every == 0) {
-      // GAN quality moves up and down during training: snapshots let a model be selected on
-      // held-out data afterwards (scripts/select_snapshot.py), not just the last one taken.
-      char name[32];
-      std::snprintf(name, sizeof name, "%08lld", static_cast<long long>(trainer.iteration()));
-      const std::string dir = run + "/snapshots/" + name;
-      std::error_code ec;
-      fs::create_directories(dir, ec);
-      if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
-      nn::save_checkpoint(checkpoint_path(dir), trainer.checkpoint());
-    }
-    if (!quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
-      double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
-      std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
-                  tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(t.iters), rate,
-                  format_duration(static_cast<double>(t.iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(),
-                  s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
-      std::fflush(stdout);
-    }
-    if (g_stop_signal != 0 || (budget > 0 && elapsed() >= budget)) {
-      flush_csv(csv, run, last_saved);
-      save(run, trainer);
-      bool signalled = g_stop_signal != 0;
-      std::printf("\n%s at iteration %lld; checkpoint saved in %s (continue with --resume)\n",
-                  signalled ? "interrupted" : "time budget reached", static_cast<long long>(trainer.iteration()), run.c_str());
-      return signalled ? 128 + g_stop_signal : 0;
-    }
-  }
-  std::printf("%sdone: %lld iterations in %s; model in %s\n", tty && !quiet ? "\n" : "", static_cast<long long>(trainer.iteration()),
-              format_duration(elapsed()).c_str(), run.c_str());
-  return 0;
+  TrainRun run = configure(a);
+  std::unique_ptr<models::Trainer> trainer = open_or_resume(run);
+  const LoopEnd end = train_loop(run, *trainer);
+  return report(argv[0], run, *trainer, end);
 }
 
 }  // namespace

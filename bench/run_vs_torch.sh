@@ -1,7 +1,7 @@
 #!/bin/bash
 # suhmo vs the PyTorch peer, back to back in the same run, per (H, B) cell, 2 threads.
 #
-#   bench/run_vs_torch.sh [--build DIR] [--iters N] [--warmup W] [--H "128 256 512 1024"] [--B "32 120"]
+#   bench/run_vs_torch.sh [--build DIR] [--iters N] [--untimed-iters W] [--H "128 256 512 1024"] [--B "32 120"]
 #                         [--generation] [--gemm onednn|eigen] [--force] [--out DIR]
 #
 # Both sides time the same windows (bench/torch_windows.py replays the peer's window generator),
@@ -13,12 +13,12 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=$here/../build-bench
 peer=$here/../../shared/bench/torch_suhmo_step.py
-iters=10 warmup=3 Hs="128 256 512 1024" Bs="32 120" force=0 generation=0 out="" gemm_args=()
+iters=10 untimed_iters=3 Hs="128 256 512 1024" Bs="32 120" force=0 generation=0 out="" gemm_args=()
 while [ $# -gt 0 ]; do
   case $1 in
     --build) build=$2; shift ;;
     --iters) iters=$2; shift ;;
-    --warmup) warmup=$2; shift ;;
+    --untimed-iters) untimed_iters=$2; shift ;;
     --H) Hs=$2; shift ;;
     --B) Bs=$2; shift ;;
     --force) force=1 ;;
@@ -42,15 +42,15 @@ if awk -v l="$load" 'BEGIN{exit !(l > 0.3)}'; then
 fi
 export OMP_NUM_THREADS=2
 # The machine's fp32 peak (FMA kernel, 2 threads), measured once.
-"$bin" --hidden 16 --batch 2 --iters 1 --warmup 0 --threads 2 --quiet --json "$out/peak.jsonl"
+"$bin" --hidden 16 --batch 2 --iters 1 --untimed-iters 0 --threads 2 --quiet --json "$out/peak.jsonl"
 peak=$(python3 -c "import json,sys; print(json.loads(open(sys.argv[1]).readline())['peak_gflops'])" "$out/peak.jsonl")
 echo "# fp32 peak (FMA kernel, 2 threads): $peak GFLOP/s"
 for H in $Hs; do
   for B in $Bs; do
-    /usr/bin/python3 "$here/torch_windows.py" $((warmup + iters)) > "$out/windows_${H}_${B}.txt"
-    "$bin" --hidden "$H" --batch "$B" --iters "$iters" --warmup "$warmup" --threads 2 --windows "$out/windows_${H}_${B}.txt" \
+    /usr/bin/python3 "$here/torch_windows.py" $((untimed_iters + iters)) > "$out/windows_${H}_${B}.txt"
+    "$bin" --hidden "$H" --batch "$B" --iters "$iters" --untimed-iters "$untimed_iters" --threads 2 --windows "$out/windows_${H}_${B}.txt" \
       --peak-gflops "$peak" "${gemm_args[@]}" --quiet --json "$out/suhmo.jsonl"
-    /usr/bin/python3 "$here/run_peer.py" "$peer" "$H" "$B" "$warmup" "$iters" 2 "$out/torch.jsonl"
+    /usr/bin/python3 "$here/run_peer.py" "$peer" "$H" "$B" "$untimed_iters" "$iters" 2 "$out/torch.jsonl"
     echo "# done H=$H B=$B" >&2
   done
 done

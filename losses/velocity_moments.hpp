@@ -1,5 +1,5 @@
 // Velocity moment matching: an auxiliary generator loss that is NOT in the paper or the authors'
-// code (`suhmo train --speed-match LAMBDA`; see docs/training.md for why and what it measured).
+// code (`suhmo train --lambda-speed LAMBDA`; see docs/training.md for why and what it measured).
 //
 // A deterministic, autoregressive G trained with an L2 term and Lipschitz discriminators tends to
 // settle on slow, average motion (measured: 0.2-0.3x the data's speed), and a G pushed to move

@@ -16,7 +16,11 @@ LoadedGenerator load_generator(const std::string& path) {
   nn::Checkpoint c = nn::load_checkpoint(file);
   if (c.kind != kCheckpointKind) throw nn::CheckpointError(file + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
   LoadedGenerator g;
-  g.config = ModelConfig::parse(c.config);
+  try {
+    g.config = ModelConfig::parse(c.config);
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(file + ": " + e.what());
+  }
   nn::Rng rng(0);
   g.generator = make_generator(g.config, rng);
   // A run with a weight average generates with it (TrainConfig::ema_decay).

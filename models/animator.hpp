@@ -24,7 +24,7 @@ struct LoadedGenerator {
   bool averaged = false;  ///< the weights are the run's exponential moving average
 };
 /// `path` is a checkpoint file or a run directory holding checkpoint.bin. When the run kept a
-/// weight average of G (train --ema), that is the generator loaded.
+/// weight average of G (train --ema-decay), that is the generator loaded.
 LoadedGenerator load_generator(const std::string& path);
 
 struct AnimatorOptions {

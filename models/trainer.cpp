@@ -17,97 +17,36 @@ namespace models {
 // ---------------------------------------------------------------------------------------------
 // TrainConfig
 // ---------------------------------------------------------------------------------------------
-std::string TrainConfig::to_text() const {
-  std::ostringstream o;
-  o.precision(17);
-  o << "batch=" << batch << "\niters=" << iters << "\nlr_g=" << lr_g << "\nlr_d=" << lr_d << "\nbeta1=" << beta1
-    << "\nbeta2=" << beta2 << "\nlr_step=" << lr_step << "\nlr_gamma=" << lr_gamma << "\nclip=" << clip
-    << "\nlambda_l2=" << lambda_l2 << "\nlambda_rec=" << lambda_rec << "\nlambda_speed=" << lambda_speed << "\nwarmup_iters=" << warmup_iters
-    << "\nburn_in=" << burn_in << "\nburn_in_share=" << burn_in_share << "\nema_decay=" << ema_decay << "\nkeep_every=" << keep_every << "\nsame_track_pairs=" << same_track_pairs
-    << "\naugment=" << augment << "\ncentre_frames=" << centre_frames << "\nsmoothing=" << smoothing << "\nseed=" << seed
-    << "\n";
-  return o.str();
+const std::vector<Setting<TrainConfig>>& TrainConfig::settings() {
+  static const std::vector<Setting<TrainConfig>> table{
+#define SUHMO_SETTING(type, name, default_value, range, on_resume, help) \
+  make_setting(#name, &TrainConfig::name, range, OnResume::on_resume, help),
+#include "models/train_settings.inc"
+#undef SUHMO_SETTING
+  };
+  return table;
 }
 
+namespace {
+/// The rules between settings; each row's own range is in models/train_settings.inc.
+const std::vector<SettingRule<TrainConfig>>& train_rules() {
+  static const std::vector<SettingRule<TrainConfig>> rules{
+      {"batch", "must be even (B/2 pairs of sequences)", [](const TrainConfig& c) { return c.batch % 2 == 0; }},
+      {"burn_in", "must be 0 (off) or at least 2 frames", [](const TrainConfig& c) { return c.burn_in == 0 || c.burn_in >= 2; }},
+  };
+  return rules;
+}
+}  // namespace
+
+std::string TrainConfig::to_text() const { return config_to_text(settings(), *this); }
+
 TrainConfig TrainConfig::parse(const std::string& text) {
-  std::map<std::string, std::string> kv;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    auto eq = line.find('=');
-    if (eq != std::string::npos) kv[line.substr(0, eq)] = line.substr(eq + 1);
-  }
-  auto num = [&](const char* key) {
-    auto it = kv.find(key);
-    if (it == kv.end()) throw std::invalid_argument(std::string("train config: missing key '") + key + "'");
-    try {
-      return std::stod(it->second);
-    } catch (const std::exception&) {
-      throw std::invalid_argument(std::string("train config: '") + key + "' is not a number");
-    }
-  };
-  // Integers are checked before the cast: a double outside the target's range (or NaN) makes
-  // static_cast undefined behaviour (found by fuzz/fuzz_checkpoint, issue 7).
-  auto integer = [&](const char* key, double lo, double hi) {
-    const double v = num(key);
-    if (!(v >= lo && v <= hi) || v != std::floor(v))
-      throw std::invalid_argument(std::string("train config: '") + key + "' must be an integer in [" +
-                                  std::to_string(static_cast<long long>(lo)) + ", " + std::to_string(static_cast<long long>(hi)) + "]");
-    return v;
-  };
-  TrainConfig c;
-  c.batch = static_cast<int>(integer("batch", 0, 1 << 30));
-  c.iters = static_cast<std::int64_t>(integer("iters", 0, 1e15));
-  c.lr_g = num("lr_g");
-  c.lr_d = num("lr_d");
-  c.beta1 = num("beta1");
-  c.beta2 = num("beta2");
-  c.lr_step = static_cast<std::int64_t>(integer("lr_step", 0, 1e15));
-  c.lr_gamma = num("lr_gamma");
-  c.clip = num("clip");
-  c.lambda_l2 = num("lambda_l2");
-  c.lambda_rec = num("lambda_rec");
-  c.lambda_speed = kv.count("lambda_speed") ? num("lambda_speed") : 0;  // written since 2026-12-16
-  c.warmup_iters = static_cast<std::int64_t>(integer("warmup_iters", 0, 1e15));
-  // Written since 2026-12-15; configurations from before had no burn-in.
-  c.burn_in = kv.count("burn_in") ? static_cast<int>(integer("burn_in", 0, 100000)) : 0;
-  c.burn_in_share = kv.count("burn_in_share") ? num("burn_in_share") : 0.5;
-  c.ema_decay = kv.count("ema_decay") ? num("ema_decay") : 0;  // written since 2026-12-16
-  c.keep_every = kv.count("keep_every") ? static_cast<std::int64_t>(integer("keep_every", 0, 1e9)) : 0;  // likewise
-  c.same_track_pairs = num("same_track_pairs") != 0;
-  c.augment = num("augment") != 0;
-  c.centre_frames = num("centre_frames") != 0;
-  c.smoothing = static_cast<int>(integer("smoothing", 0, 1 << 30));
-  // The seed is read exactly: through a double, seeds above 2^53 would change.
-  try {
-    std::size_t used = 0;
-    const std::string& text = kv.at("seed");
-    c.seed = std::stoull(text, &used);
-    if (used != text.size() || text.find('-') != std::string::npos) throw std::invalid_argument("");
-  } catch (const std::exception&) {
-    throw std::invalid_argument("train config: 'seed' is missing or not an unsigned integer");
-  }
+  TrainConfig c = config_from_text(settings(), text, ConfigKind::Train, "train config");
   c.validate();
   return c;
 }
 
-void TrainConfig::validate() const {
-  auto require = [](bool ok, const std::string& what) {
-    if (!ok) throw std::invalid_argument(what);
-  };
-  require(batch >= 2 && batch % 2 == 0 && batch <= 4096, "--batch must be even and in [2, 4096] (pairs of sequences), got " + std::to_string(batch));
-  require(iters >= 1, "--iters must be at least 1");
-  require(lr_g > 0 && lr_g < 1 && lr_d > 0 && lr_d < 1, "--lr-g and --lr-d must be in (0, 1)");
-  require(beta1 >= 0 && beta1 < 1 && beta2 >= 0 && beta2 < 1, "Adam betas must be in [0, 1)");
-  require(lr_step >= 0 && lr_gamma > 0 && lr_gamma <= 1, "--lr-step must be >= 0 and --lr-gamma in (0, 1]");
-  require(clip >= 0, "--clip must be >= 0");
-  require(lambda_l2 >= 0 && lambda_rec >= 0 && lambda_speed >= 0, "--lambda-l2, --lambda-rec and --speed-match must be >= 0");
-  require(warmup_iters >= 0, "--warmup must be >= 0");
-  require(burn_in == 0 || (burn_in >= 2 && burn_in <= 100000), "--burn-in must be 0 (off) or in [2, 100000] frames, got " + std::to_string(burn_in));
-  require(burn_in_share >= 0 && burn_in_share <= 1, "--burn-in-share must be in [0, 1]");
-  require(ema_decay >= 0 && ema_decay < 1, "--ema must be in [0, 1) (0 = off)");
-  require(keep_every >= 0 && keep_every <= 1000000000, "--keep-every must be in [0, 1000000000]");
-  require(smoothing >= 1 && smoothing <= 10, "--smoothing must be in [1, 10]");
-}
+void TrainConfig::validate() const { check_config(settings(), train_rules(), *this); }
 
 bool StepStats::finite() const {
   for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_speed, g_grad_norm, d_grad_norm})
@@ -386,7 +325,15 @@ nn::Checkpoint Trainer::checkpoint() const {
 
 void Trainer::restore(const nn::Checkpoint& c) {
   if (c.kind != kCheckpointKind) throw nn::CheckpointError("checkpoint is a '" + c.kind + "', not a SUHMo model");
-  if (c.config != model_.to_text())
+  // Compared as parsed configurations: a checkpoint of an older config_version has another text
+  // for the same model.
+  std::string config;
+  try {
+    config = ModelConfig::parse(c.config).to_text();
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(std::string("checkpoint: ") + e.what());
+  }
+  if (config != model_.to_text())
     throw nn::CheckpointError("checkpoint was written by a model with another configuration:\n" + c.config);
   auto get = [&](const char* key) -> const std::string& {
     auto it = c.extra.find(key);

@@ -13,6 +13,7 @@
 #include "autograd/gemm.hpp"
 #include "data/preprocess.hpp"
 #include "losses/gan_losses.hpp"
+#include "models/config_table.hpp"
 #include "models/discriminator.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/optim.hpp"
@@ -20,47 +21,20 @@
 SUHMO_BEGIN
 namespace models {
 
+/// How a run trains; the settings are the rows of models/train_settings.inc.
 struct TrainConfig {
-  int batch = 32;            ///< sequences per step (even: B/2 pairs)
-  std::int64_t iters = 2000;
-  double lr_g = 2e-4, lr_d = 1e-4;
-  double beta1 = 0.5, beta2 = 0.999;
-  std::int64_t lr_step = 0;  ///< StepLR step in iterations (0 = constant learning rates)
-  double lr_gamma = 0.1;
-  double clip = 1.0;         ///< global gradient-norm clip for G and D (code: 1.0; 0 = off)
-  double lambda_l2 = 1e-2;   ///< paper lambda
-  double lambda_rec = 0;     ///< reconstruction L2 on teacher-forced observed frames (code: 1e-3)
-  /// Weight of the velocity moment-matching term (losses/velocity_moments.hpp; not in the paper,
-  /// 0 = off): generated velocities' second moments along the principal directions of real ones
-  /// are pulled to the data's (measured once, from training windows, at the start of the run).
-  double lambda_speed = 0;
-  /// The first warmup_iters G steps use the L2 term alone (D trains meanwhile): the generator
-  /// first learns plausible average dynamics by regression, then the adversarial loss adds the
-  /// motion. A pretraining schedule; 0 = the paper (adversarial from the start).
-  std::int64_t warmup_iters = 0;
-  /// Burn-in (not in the paper; 0 = off): in a share of the steps, G first free-runs
-  /// 2..burn_in frames under NoGrad, and the discriminators judge the pred_len frames that
-  /// follow, so G is trained on the far-from-reference states it drifts into when it generates
-  /// hundreds of frames (training windows hold only ~45). Such steps have no L2 term: no real
-  /// continuation exists that far out.
-  int burn_in = 0;
-  double burn_in_share = 0.5;
-  /// Exponential moving average of G's weights (not in the paper; 0 = off), the GAN practice of
-  /// ProGAN/BigGAN: after every G step, ema = ema_decay ema + (1 - ema_decay) w. The average is
-  /// saved with the checkpoint and is what `generate` and `eval` use; training uses the raw G.
-  double ema_decay = 0;
-  /// Iterations between kept snapshots (RUNDIR/snapshots/ITER; 0 = none). GAN quality swings
-  /// between checkpoints, so a run keeps snapshots to select from (scripts/select_snapshot.py).
-  std::int64_t keep_every = 0;
-  bool same_track_pairs = false;
-  bool augment = true;
-  bool centre_frames = false;  ///< VoxCeleb2-style per-frame centring instead of per-window normalisation
-  int smoothing = 2;
-  std::uint64_t seed = 1;
+#define SUHMO_SETTING(type, name, default_value, range, on_resume, help) type name = default_value;
+#include "models/train_settings.inc"
+#undef SUHMO_SETTING
 
+  /// key=value lines, as ModelConfig::to_text.
   std::string to_text() const;
+  /// Throws std::invalid_argument on a malformed, missing or unknown key or a value out of range.
   static TrainConfig parse(const std::string& text);
+  /// Throws SettingError naming the setting when a value is out of range.
   void validate() const;
+
+  static const std::vector<Setting<TrainConfig>>& settings();
 };
 
 struct StepStats {

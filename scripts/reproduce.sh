@@ -75,13 +75,13 @@ CONFIGS=(
   "rnn|--variant rnn|SUHMo-RNN"
   "transformer|--variant transformer|SUHMo-Transformer"
   "delta|--variant rnn --delta|Delta-based"
-  "l2only|--variant rnn --l2-only|L2-only"
+  "l2only|--variant rnn --adversarial=false|L2-only"
   "rnn-nomultiscale|--variant rnn --windows full|SUHMo-RNN w/o multi-scale"
   "transformer-nomultiscale|--variant transformer --windows full|SUHMo-Transformer w/o multi-scale"
-  "rnn-onesampled|--variant rnn --one-sample-d|SUHMo-RNN one-sample D"
-  "rnn-onesampleg|--variant rnn --one-sample-g|SUHMo-RNN one-sample G"
-  "transformer-onesampled|--variant transformer --one-sample-d|SUHMo-Transformer one-sample D"
-  "transformer-onesampleg|--variant transformer --one-sample-g|SUHMo-Transformer one-sample G"
+  "rnn-onesampled|--variant rnn --joint-d=false|SUHMo-RNN one-sample D"
+  "rnn-onesampleg|--variant rnn --pair-g=false|SUHMo-RNN one-sample G"
+  "transformer-onesampled|--variant transformer --joint-d=false|SUHMo-Transformer one-sample D"
+  "transformer-onesampleg|--variant transformer --pair-g=false|SUHMo-Transformer one-sample G"
 )
 
 run_one() {  # name flags seed

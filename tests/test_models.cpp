@@ -550,10 +550,10 @@ TEST_CASE("model configurations round-trip and reject bad values", "[models]") {
   t.burn_in_share = 0.25;
   REQUIRE(models::TrainConfig::parse(t.to_text()).to_text() == t.to_text());
   t.burn_in = 1;
-  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("--burn-in"));
+  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("burn_in"));
   t.burn_in = 300;
   t.burn_in_share = 1.5;
-  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("--burn-in-share"));
+  REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("burn_in_share"));
   t.burn_in_share = 0.5;
   t.batch = 3;
   REQUIRE_THROWS_WITH(t.validate(), Catch::Contains("even"));

@@ -240,17 +240,17 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   expect_failure(train({"--batch", "5"}), 2, {"--batch must be even"});
   expect_failure(train({"--batch", "0"}), 2, {"--batch"});
   expect_failure(train({"--hidden", "1"}), 2, {"hidden must be in [2, 8192]"});
-  expect_failure(train({"--hidden", "many"}), 2, {"many", "failed to parse"});  // cxxopts names the value only
+  expect_failure(train({"--hidden", "many"}), 2, {"--hidden must be an integer", "many"});
   expect_failure(train({"--iters", "0"}), 2, {"--iters"});
   expect_failure(train({"--lr-g", "5"}), 2, {"--lr-g"});
   expect_failure(train({"--threads", "-1"}), 2, {"--threads"});
   expect_failure(train({"--checkpoint-every", "0"}), 2, {"--checkpoint-every"});
   expect_failure(train({"--variant", "cnn"}), 2, {"variant"});
   expect_failure(train({"--time-budget", "-1"}), 2, {"--time-budget"});
-  expect_failure(train({"--speed-match", "-1"}), 2, {"--speed-match"});
+  expect_failure(train({"--lambda-speed", "-1"}), 2, {"--lambda-speed"});
   CHECK(!fs::exists(run));  // nothing was created by a refused command
   // A resumed run keeps its configuration: a training flag is refused, not silently ignored.
-  for (const char* flag : {"--lambda-l2", "--speed-match", "--clip"}) {
+  for (const char* flag : {"--lambda-l2", "--lambda-speed", "--clip"}) {
     std::vector<std::string> a = resume_args(tiny_model(), 4);
     a.insert(a.end(), {flag, "0.5"});
     expect_failure(a, 2, {flag, "cannot change on --resume"});

@@ -239,9 +239,9 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(transformer.discriminator_variant() == models::Variant::Rnn);  // LSTM discriminators in the cpu preset
   const auto [paper_d, paper_d_training] = configuration("transformer_d", {"--variant", "transformer", "--d-variant", "transformer"});
   CHECK(paper_d.discriminator_variant() == models::Variant::Transformer);
-  const auto [l2, l2_training] = configuration("l2only", {"--l2-only"});
+  const auto [l2, l2_training] = configuration("l2only", {"--adversarial=false"});
   CHECK(l2_training.lambda_speed == 0.0);  // L2-only means the L2 term alone
-  const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--l2-only", "--speed-match", "2"});
+  const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
   CHECK(delta.mean_reversion == 0.0);

@@ -1,0 +1,68 @@
+#include "models/config_table.hpp"
+
+SUHMO_BEGIN
+namespace models {
+
+std::string Range::text() const {
+  auto bound = [](double v) {
+    if (std::isinf(v)) return std::string(v < 0 ? "-inf" : "inf");
+    return setting_codec::format(v);
+  };
+  return std::string(lo_open ? "(" : "[") + bound(lo) + ", " + bound(hi) + (hi_open ? ")" : "]");
+}
+
+namespace setting_codec {
+std::string enum_choices(const std::vector<std::string>& names) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    s += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + ("'" + names[i] + "'");
+  return s;
+}
+}  // namespace setting_codec
+
+ConfigText split_config_text(const std::string& text, const std::string& what) {
+  ConfigText kv;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(begin, end - begin);
+    begin = end + 1;
+    if (line.empty()) continue;
+    const std::size_t eq = line.find('=');
+    if (eq == std::string::npos || eq == 0) throw std::invalid_argument(what + ": not a key=value line: '" + line + "'");
+    if (!kv.emplace(line.substr(0, eq), line.substr(eq + 1)).second)
+      throw std::invalid_argument(what + ": key '" + line.substr(0, eq) + "' given twice");
+  }
+  return kv;
+}
+
+void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& what) {
+  int version = 1;  // texts written before the version key existed
+  if (auto it = kv.find(kConfigVersionKey); it != kv.end()) {
+    try {
+      version = setting_codec::parse<int>(it->second);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(what + ": " + kConfigVersionKey + " " + e.what());
+    }
+    if (version < 1 || version > kConfigVersion)
+      throw std::invalid_argument(what + ": " + kConfigVersionKey + " " + it->second + " is not one this suhmo reads (1.." +
+                                  std::to_string(kConfigVersion) + "; written by a newer suhmo?)");
+  }
+  if (version < 2) {
+    // Version 1 texts omit the settings added while version 1 was written; each value below is
+    // what the code did before the setting existed.
+    const std::vector<std::pair<const char*, const char*>> added =
+        kind == ConfigKind::Model
+            ? std::vector<std::pair<const char*, const char*>>{{"d_variant", "same"},   {"attention_window", "0"},
+                                                               {"anchor_input", "0"},   {"head_skip", "0"},
+                                                               {"mean_reversion", "0"}, {"velocity_modes", "0"}}
+            : std::vector<std::pair<const char*, const char*>>{
+                  {"lambda_speed", "0"}, {"burn_in", "0"}, {"burn_in_share", "0.5"}, {"ema_decay", "0"}, {"keep_every", "0"}};
+    for (const auto& [key, value] : added) kv.emplace(key, value);
+  }
+  kv[kConfigVersionKey] = std::to_string(kConfigVersion);
+}
+
+}  // namespace models
+SUHMO_END

@@ -1,0 +1,65 @@
+// The settings of ModelConfig (models/config.hpp), one row each:
+//   SUHMO_SETTING(type, name, default, range, on_resume, help)
+// `name` is the C++ member, the key in a checkpoint's config text and, with '-' for '_', the
+// `suhmo train` flag. Types: int, std::int64_t, std::uint64_t, double, bool, an enum with
+// EnumNames, or std::optional of one ("same" = unset). Ranges: unbounded(), closed(lo, hi),
+// closed_open, open_closed, open, at_least(lo). on_resume: Fixed (the model's definition) or
+// MayChange.
+//
+// To add a setting, add a row here; its default must reproduce the behaviour from before it
+// existed, or else add the old behaviour's value to migrate_config_text (models/config_table.cpp)
+// and raise kConfigVersion. Rules between settings are in models/config.cpp.
+// (No include guard: this file is expanded once per use, with SUHMO_SETTING defined each time.)
+
+SUHMO_SETTING(Variant, variant, Variant::Rnn, unbounded(), Fixed, "generator: rnn or transformer")
+SUHMO_SETTING(std::optional<Variant>, d_variant, std::nullopt, unbounded(), Fixed,
+              "sequence discriminators: rnn or transformer (same: the generator's variant, as the paper pairs them)")
+SUHMO_SETTING(int, hidden, 256, closed(2, 8192), Fixed, "LSTM hidden size (G and sequence Ds), MLP and feed-forward width")
+SUHMO_SETTING(int, embed, 256, closed(2, 8192), Fixed, "Transformer G embedding width (paper: 1024)")
+SUHMO_SETTING(int, embed_d, 128, closed(2, 8192), Fixed, "Transformer D embedding width (paper: 128)")
+SUHMO_SETTING(int, pred_len, 40, closed(2, 1000), Fixed, "frames generated per training sequence")
+SUHMO_SETTING(int, max_observed, 5, closed(1, 50), Fixed,
+              "training gives 1..max_observed real frames before generating (paper: up to 5)")
+SUHMO_SETTING(bool, learned_init, true, unbounded(), Fixed,
+              "RNN G: initial state from an MLP of the first frame (authors' code); false: zeros")
+SUHMO_SETTING(bool, pair_g, true, unbounded(), Fixed, "pair mixing in G; false: the one-sample G ablation")
+SUHMO_SETTING(bool, joint_d, true, unbounded(), Fixed, "joint pair D; false: the one-sample D ablation (a second marginal D)")
+SUHMO_SETTING(bool, delta, false, unbounded(), Fixed, "baseline: G gives offsets from the first frame instead of velocities (rnn)")
+SUHMO_SETTING(bool, adversarial, true, unbounded(), Fixed, "train with the discriminators; false: the L2-only baseline")
+// Spectral norm keeps D from extrapolating; on the G head it undoes the quiet start
+// (docs/training.md), so it is off there although the authors' code has it.
+SUHMO_SETTING(bool, spectral_norm_d, true, unbounded(), Fixed, "spectral normalisation in the discriminators' MLPs (authors' code)")
+SUHMO_SETTING(bool, spectral_norm_g, false, unbounded(), Fixed, "spectral normalisation on the generator head too (authors' code)")
+SUHMO_SETTING(bool, positional_encoding_d, false, unbounded(), Fixed,
+              "sinusoidal positional encoding in the Transformer D (authors' code: on, scale 0.02)")
+// Bounded, generation costs the same per frame at frame 1000 as at 100; 64 covers every training
+// window (2 + 5 + 40 frames).
+SUHMO_SETTING(int, attention_window, 64, closed(0, 100000), Fixed, "Transformer G attends to the last N steps (0 = all, the paper)")
+// With the displacement from the reference as an input, G can tell how far it has wandered long
+// after its recurrent state has forgotten the first frame. The delta baseline has it already.
+SUHMO_SETTING(bool, anchor_input, false, unbounded(), Fixed,
+              "G also sees x_t - x_0, its displacement from the reference, at every step (not in the paper; velocity G)")
+// Without it, the frame reaches the Transformer head only through the embedding and three
+// LayerNorms, and G learned to move at a quarter of the data's speed (docs/training.md).
+SUHMO_SETTING(bool, head_skip, true, unbounded(), Fixed,
+              "Transformer G: the head sees [y, x, v], the current frame next to the attention output (not in the paper)")
+// A leaky integrator: a small constant bias in G's velocities settles at an offset of bias / K
+// instead of growing without bound over hundreds of frames (training windows are too short for
+// D to see such a bias).
+SUHMO_SETTING(double, mean_reversion, 0, closed_open(0, 1), Fixed,
+              "x_t = x_{t-1} + v_t - K (x_{t-1} - x_0): pull towards the reference (0 = off, the paper; velocity G)")
+// Per-landmark errors then cannot pile up in directions real faces never move in, which is how
+// free 136-dim velocities lose the face's shape over tens of frames.
+SUHMO_SETTING(int, velocity_modes, 0, closed(0, 136), Fixed,
+              "G's velocity is a combination of the K principal directions of real velocities (0 = free, the paper; velocity G)")
+// Per-frame velocities are ~100x smaller than positions in the unit square, so unscaled they
+// barely register in D's first layer (and spectral norm keeps D from growing the weights to
+// compensate). The trainer replaces 0 by the data's RMS ratio when the run starts.
+SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
+              "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
+SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,
+              "D sees acceleration_scale * a (0 = from the data; 1 = the authors' unscaled features)")
+SUHMO_SETTING(WindowMode, windows, WindowMode::Random, unbounded(), Fixed,
+              "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)")
+SUHMO_SETTING(int, windows_per_step, 2, closed(1, 64), Fixed, "random windows per D evaluation")
+SUHMO_SETTING(int, min_window, 5, closed(2, 1000), Fixed, "shortest window in frames (the paper's grid starts at 5)")

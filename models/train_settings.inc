@@ -1,0 +1,47 @@
+// The settings of TrainConfig (models/trainer.hpp), one row each, in the form of
+// models/model_settings.inc (read its header: what a row holds, and how to add one).
+// (No include guard: this file is expanded once per use, with SUHMO_SETTING defined each time.)
+
+SUHMO_SETTING(int, batch, 32, closed(2, 4096), Fixed, "sequences per step (even: B/2 pairs)")
+SUHMO_SETTING(std::int64_t, iters, 2000, closed(1, 1e15), MayChange, "total iterations")
+SUHMO_SETTING(double, lr_g, 2e-4, open(0, 1), Fixed, "generator learning rate")
+SUHMO_SETTING(double, lr_d, 1e-4, open(0, 1), Fixed, "discriminator learning rate")
+SUHMO_SETTING(double, beta1, 0.5, closed_open(0, 1), Fixed, "Adam beta1")
+SUHMO_SETTING(double, beta2, 0.999, closed_open(0, 1), Fixed, "Adam beta2")
+SUHMO_SETTING(std::int64_t, lr_step, 0, closed(0, 1e15), Fixed, "decay both learning rates every N iterations (0 = never)")
+SUHMO_SETTING(double, lr_gamma, 0.1, open_closed(0, 1), Fixed, "learning-rate decay factor")
+SUHMO_SETTING(double, clip, 1.0, at_least(0), Fixed, "global gradient-norm clip for G and D (authors' code: 1; 0 = off)")
+SUHMO_SETTING(double, lambda_l2, 1e-2, at_least(0), Fixed, "weight of the L2 term to the real continuation (the paper's lambda)")
+SUHMO_SETTING(double, lambda_rec, 0, at_least(0), Fixed,
+              "weight of the reconstruction L2 on teacher-forced observed frames (authors' code: 1e-3)")
+// losses/velocity_moments.hpp: the target moments are measured once, from training windows,
+// when the run starts.
+SUHMO_SETTING(double, lambda_speed, 0, at_least(0), Fixed,
+              "weight of the velocity moment-matching term: the mean and second moment of G's velocities along the data's "
+              "principal directions are pulled to the data's (not in the paper; 0 = off)")
+// A pretraining schedule: G first learns plausible average dynamics by regression, then the
+// adversarial loss adds the motion.
+SUHMO_SETTING(std::int64_t, warmup_iters, 0, closed(0, 1e15), Fixed,
+              "the first N iterations train G by the L2 term alone (D trains meanwhile; 0 = the paper)")
+// G is then trained on the far-from-reference states it drifts into when it generates hundreds
+// of frames (training windows hold only ~45). Such steps have no L2 term: no real continuation
+// exists that far out.
+SUHMO_SETTING(int, burn_in, 0, closed(0, 100000), Fixed,
+              "anti-drift: in a share of the steps G first free-runs 2..N frames without gradients and D judges the frames "
+              "that follow (0 = off, the paper)")
+SUHMO_SETTING(double, burn_in_share, 0.5, closed(0, 1), Fixed, "share of the steps with a burn-in")
+// The GAN practice of ProGAN/BigGAN: ema = ema_decay ema + (1 - ema_decay) w after every G step.
+// Training uses the raw G.
+SUHMO_SETTING(double, ema_decay, 0, closed_open(0, 1), Fixed,
+              "keep an exponential moving average of G's weights with this decay, saved with the checkpoint and used by "
+              "generate/eval (not in the paper; 0 = off)")
+// GAN quality swings between checkpoints, so a run keeps snapshots to select from.
+SUHMO_SETTING(std::int64_t, keep_every, 0, closed(0, 1e9), MayChange,
+              "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER, a run directory each for generate/eval and "
+              "scripts/select_snapshot.py (0 = none)")
+SUHMO_SETTING(bool, same_track_pairs, false, unbounded(), Fixed, "pairs are two windows of the same track (false: random pairs)")
+SUHMO_SETTING(bool, augment, true, unbounded(), Fixed, "rescale/translation/mirror augmentation")
+SUHMO_SETTING(bool, centre_frames, false, unbounded(), Fixed,
+              "VoxCeleb2-style per-frame centring instead of per-window normalisation (removes head translation)")
+SUHMO_SETTING(int, smoothing, 2, closed(1, 10), Fixed, "positions are a moving average over N frames before normalisation (1 = off)")
+SUHMO_SETTING(std::uint64_t, seed, 1, unbounded(), Fixed, "random seed")
