@@ -1,7 +1,8 @@
 // suhmo eval: scores a trained model (or a file of generated sequences) with the landmark-space
 // metrics under the paper's protocol (metrics/evaluation.hpp): suite fitted on the train split,
 // one reference per test window, the transformed partner, the last 40 generated frames against
-// the real test windows, plus diversity, drift and anchors. Prints a table, optionally writes JSON.
+// the real test windows (FLD, FMD_tau, KMD_tau, t-FMD_40, implausible share), plus diversity,
+// drift and anchors. Prints a table, optionally writes JSON.
 // Nothing is cached on disk.
 #include <chrono>
 #include <cmath>
@@ -71,7 +72,8 @@ std::vector<TrackMatrix> read_generated(const std::string& path) {
 
 int run_eval(int argc, char** argv) {
   cxxopts::Options opts(argv[0],
-                        "Score a trained model (or generated sequences) with the landmark-space metrics FLD / FMD_tau / t-FMD_40\n"
+                        "Score a trained model (or generated sequences) with the landmark-space metrics FLD / FMD_tau / KMD_tau / t-FMD_40\n"
+                        "and the implausible share\n"
                         "(analogues of FID / FVD_tau / t-FID_40, not those metrics) under the paper's single-reference protocol.");
   // clang-format off
   opts.add_options()
@@ -170,7 +172,8 @@ int run_eval(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto train = load_split(data_dir, train_split);
   const auto test = load_split(data_dir, split);
-  const metrics::MetricSuite suite = metrics::MetricSuite::fit(train);
+  // The plausibility threshold is the 95th percentile of the scored split's own real frames.
+  const metrics::MetricSuite suite = metrics::MetricSuite::fit(train, test);
   const double fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   metrics::EvalResult r;
@@ -193,8 +196,10 @@ int run_eval(int argc, char** argv) {
   std::printf("%ld references (%ld test windows), %d sample(s) each, last %d frames scored\n", r.references, r.test_windows,
               o.samples, metrics::kScoredFrames);
   std::printf("%s", metrics::format_eval(r).c_str());
-  if (!r.anchors.empty()) std::printf("anchors (compute_anchors: transformed train windows vs all test windows):\n%s",
-                                      metrics::format_anchors(r.anchors).c_str());
+  if (!r.anchors.empty())
+    std::printf("anchors (compute_anchors: transformed train windows vs all test windows):\n%s"
+                "the same, each metric divided by the real row's:\n%s",
+                metrics::format_anchors(r.anchors).c_str(), metrics::format_anchor_ratios(r.anchors).c_str());
   std::printf("generation %.1fs, metrics %.1fs\n", r.generation_seconds, r.metric_seconds);
   if (!json_path.empty()) {
     data::write_file_atomic(json_path, metrics::to_json(r, o, source));

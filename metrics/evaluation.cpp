@@ -25,16 +25,32 @@ std::vector<TrackMatrix> last_scored(const std::vector<TrackMatrix>& seqs, int f
   return out;
 }
 
+// Every `samples`-th of n x samples evenly spread windows: the anchor's KMD set is as large as the
+// model's (all samples), its Fréchet set as large as the model's sample 0.
+std::vector<TrackMatrix> pick(const std::vector<TrackMatrix>& all, std::size_t count) {
+  std::vector<TrackMatrix> out;
+  for (std::size_t i : spread_indices(all.size(), count)) out.push_back(all[i]);
+  return out;
+}
+
 std::vector<ProtocolAnchor> protocol_anchors(const MetricSuite& suite, const std::vector<TrackMatrix>& train,
-                                             const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& refs) {
+                                             const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& refs,
+                                             const std::vector<TrackMatrix>& test, std::size_t kmd_count) {
   std::vector<ProtocolAnchor> out;
-  const auto all_train = cut_windows(train, kScoredFrames, 20);
-  std::vector<TrackMatrix> train_w;
-  for (std::size_t i : spread_indices(all_train.size(), real.size())) train_w.push_back(all_train[i]);
-  if (train_w.size() >= 2) out.push_back({"real-train", suite.evaluate(real, train_w), static_cast<long>(train_w.size())});
+  const auto add = [&](const std::string& name, const std::vector<TrackMatrix>& all) {
+    const auto fr = pick(all, real.size());
+    const auto km = pick(all, kmd_count);
+    if (fr.size() >= 2 && km.size() >= 2)
+      out.push_back({name, suite.evaluate(real, fr, test, km), static_cast<long>(fr.size())});
+  };
+  add("real-train", cut_windows(train, kScoredFrames, 10));
   std::vector<TrackMatrix> still;
   for (const TrackMatrix& r : refs) still.push_back(static_anchor(r, kScoredFrames));
-  out.push_back({"static-reference", suite.evaluate(real, still), static_cast<long>(still.size())});
+  out.push_back({"static-reference", suite.evaluate(real, still, test, still), static_cast<long>(still.size())});
+  // A model that moves at half the real pace (the L2-only baseline's failure): slowed real motion.
+  std::vector<TrackMatrix> slowed;
+  for (const TrackMatrix& t : train) slowed.push_back(slowed_anchor(t, 0.5));
+  add("slowed-train", cut_windows(slowed, kScoredFrames, 10));
   return out;
 }
 
@@ -79,7 +95,11 @@ std::string report_json(const MetricReport& r, const std::string& indent, const 
   std::ostringstream o;
   o << "{\n" << indent << "  \"FLD\": " << num(r.fld.distance) << ",\n";
   for (const FmdScore& f : r.fmd) o << indent << "  \"FMD_" << f.tau << "\": " << num(f.result.distance) << ",\n";
+  for (const KmdScore& k : r.kmd)
+    o << indent << "  \"KMD_" << k.tau << "\": " << num(k.result.value) << ", \"KMD_" << k.tau << "_se\": " << num(k.result.se)
+      << ",\n";
   o << indent << "  \"t-FMD_40\": " << (r.tfmd_windows > 0 ? num(r.tfmd.distance) : "null") << ",\n";
+  o << indent << "  \"implausible_share\": " << num(r.implausible_share) << ",\n";
   o << indent << "  \"speed_ratio\": " << num(r.speed_ratio) << ",\n";
   o << indent << "  \"static_share\": " << num(r.static_share) << ",\n";
   o << indent << "  \"real_static_share\": " << num(r.real_static_share) << ",\n";
@@ -87,10 +107,22 @@ std::string report_json(const MetricReport& r, const std::string& indent, const 
   o << indent << "  \"detail\": {\n" << indent << "    \"FLD\": " << frechet_json(r.fld);
   for (const FmdScore& f : r.fmd)
     o << ",\n" << indent << "    \"FMD_" << f.tau << "\": " << frechet_json(f.result).insert(1, "\"windows\": " + std::to_string(f.windows) + ", ");
+  for (const KmdScore& k : r.kmd)
+    o << ",\n" << indent << "    \"KMD_" << k.tau << "\": {\"value\": " << num(k.result.value) << ", \"se\": " << num(k.result.se)
+      << ", \"generated_windows\": " << k.result.n << ", \"real_windows\": " << k.result.m
+      << ", \"subset_size\": " << k.result.subset_size << "}";
+  o << ",\n" << indent << "    \"implausible_share\": {\"share\": " << num(r.implausible_share)
+    << ", \"frames\": " << r.plausibility_frames << "}";
   o << ",\n" << indent << "    \"t-FMD_40\": "
     << frechet_json(r.tfmd).insert(1, "\"windows\": " + std::to_string(r.tfmd_windows) + ", ") << "\n";
   o << indent << "  }" << (extra.empty() ? "" : ",\n" + indent + "  " + extra) << "\n" << indent << "}";
   return o.str();
+}
+
+std::string list_json(const std::vector<double>& d) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < d.size(); ++i) out += (i ? ", " : "") + num(d[i]);
+  return out + "]";
 }
 
 std::string drift_json(const std::vector<FrechetResult>& d) {
@@ -113,7 +145,11 @@ void table_row(std::string& out, const std::string& label, const MetricReport& r
     std::snprintf(buf, sizeof buf, "  %7.2f", fmd_of(r, tau));
     out += buf;
   }
-  std::snprintf(buf, sizeof buf, "  %8.2f  %5.2f  %6.2f", r.tfmd.distance, r.speed_ratio, r.static_share);
+  double kmd = std::nan(""), se = std::nan("");
+  for (const KmdScore& k : r.kmd)
+    if (k.tau == kScoredFrames) kmd = k.result.value, se = k.result.se;
+  std::snprintf(buf, sizeof buf, "  %7.2f±%-5.2f  %8.2f  %5.2f  %6.2f  %7.3f", kmd, se, r.tfmd.distance, r.speed_ratio,
+                r.static_share, r.implausible_share);
   out += buf;
 }
 
@@ -190,14 +226,17 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
   res.generation_seconds = seconds_since(t0);
 
   const auto t1 = Clock::now();
-  std::vector<TrackMatrix> sample0;
-  for (const auto& g : gen) sample0.push_back(g[0]);
+  std::vector<TrackMatrix> sample0, every_sample;
+  for (const auto& g : gen) {
+    sample0.push_back(g[0]);
+    for (const TrackMatrix& s : g) every_sample.emplace_back(s.topRows(F_max + 1));
+  }
   for (int F : o.horizons) {
     HorizonResult h;
     h.frames = F;
     const auto real = last_scored(refs, F);
     h.windows = static_cast<long>(real.size());
-    h.report = suite.evaluate(real, last_scored(sample0, F));
+    h.report = suite.evaluate(real, last_scored(sample0, F), test, last_scored(every_sample, F));
     if (o.samples >= 2) {
       std::vector<std::vector<TrackMatrix>> groups;
       for (const auto& g : gen) {
@@ -209,13 +248,17 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
       for (const TrackMatrix& r : refs) real_full.emplace_back(r.topRows(F + 1));
       h.diversity = diversity(groups, real_full);
     }
-    h.anchors = protocol_anchors(suite, train, real, refs);
+    h.anchors = protocol_anchors(suite, train, real, refs, test, every_sample.size());
     res.horizons.push_back(std::move(h));
   }
   if (!drift_idx.empty()) {
-    std::vector<TrackMatrix> long_seqs;
-    for (std::size_t i : drift_idx) long_seqs.emplace_back(gen[i][0].middleRows(1, o.drift_frames));
+    std::vector<TrackMatrix> long_seqs, long_all;
+    for (std::size_t i : drift_idx) {
+      long_seqs.emplace_back(gen[i][0].middleRows(1, o.drift_frames));
+      for (const TrackMatrix& s : gen[i]) long_all.emplace_back(s.middleRows(1, o.drift_frames));
+    }
     res.drift = suite.fld_drift(test, long_seqs, o.drift_block, o.drift_frames);
+    res.implausible_drift = suite.implausible_drift(long_all, o.drift_block, o.drift_frames);
     res.drift_references = static_cast<long>(long_seqs.size());
   }
   if (o.anchors) res.anchors = compute_anchors(suite, train, test, AnchorOptions{kScoredFrames, 20, o.drift_frames, o.seed});
@@ -251,8 +294,8 @@ EvalResult evaluate_sequences(const MetricSuite& suite, const std::vector<TrackM
     h.frames = F;
     const auto real = last_scored(refs, F);
     h.windows = static_cast<long>(n);
-    h.report = suite.evaluate(real, last_scored(gen, F));
-    h.anchors = protocol_anchors(suite, train, real, refs);
+    h.report = suite.evaluate(real, last_scored(gen, F), test, last_scored(generated, F));
+    h.anchors = protocol_anchors(suite, train, real, refs, test, generated.size());
     res.horizons.push_back(std::move(h));
   }
   const int drift_frames = std::min<int>(static_cast<int>(T - 1), o.drift_frames);
@@ -260,6 +303,7 @@ EvalResult evaluate_sequences(const MetricSuite& suite, const std::vector<TrackM
     std::vector<TrackMatrix> long_seqs;
     for (const TrackMatrix& s : generated) long_seqs.emplace_back(s.middleRows(1, drift_frames));
     res.drift = suite.fld_drift(test, long_seqs, o.drift_block, drift_frames);
+    res.implausible_drift = suite.implausible_drift(long_seqs, o.drift_block, drift_frames);
     res.drift_references = static_cast<long>(long_seqs.size());
   }
   if (o.anchors) res.anchors = compute_anchors(suite, train, test, AnchorOptions{kScoredFrames, 20, o.drift_frames, o.seed});
@@ -277,7 +321,11 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
        "    \"speed_ratio\": \"mean landmark speed generated / real\",\n"
        "    \"static_share\": \"share of sequences whose mean speed is below 10% of the real median\",\n"
        "    \"diversity\": \"mean pairwise distance of samples from one reference, and the real windows' spread\",\n"
-       "    \"drift\": \"FLD per 40-frame block of long generations\"\n  },\n";
+       "    \"KMD_tau\": \"Kernel Motion Distance: 100 x unbiased MMD^2 (KID construction, cubic polynomial kernel) on the FMD_tau "
+       "features; every sample of every reference against every real test window (stride tau/4); KMD_tau_se its standard error\",\n"
+       "    \"implausible_share\": \"share of generated frames whose Procrustes-aligned shape is farther from every real train shape "
+       "than the 95th percentile of real test frames (real test = 0.05)\",\n"
+       "    \"drift\": \"FLD (sample 0) and implausible share (all samples) per 40-frame block of long generations\"\n  },\n";
   j << "  \"source\": {\"kind\": " << str(s.kind) << ", \"path\": " << str(s.path) << ", \"iteration\": "
     << (s.iteration >= 0 ? std::to_string(s.iteration) : "null") << ", \"model_config\": " << str(s.model_config) << "},\n";
   j << "  \"data\": {\"dir\": " << str(s.data) << ", \"split\": " << str(s.split) << ", \"train_split\": " << str(s.train_split)
@@ -306,11 +354,13 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
   }
   j << "  ],\n";
   j << "  \"drift\": {\"block\": " << o.drift_block << ", \"references\": " << r.drift_references
-    << ", \"fld\": " << drift_json(r.drift) << "},\n";
+    << ", \"fld\": " << drift_json(r.drift) << ", \"implausible_share\": " << list_json(r.implausible_drift) << "},\n";
   j << "  \"anchors\": {";
   for (std::size_t a = 0; a < r.anchors.size(); ++a)
     j << (a ? "," : "") << "\n    " << str(r.anchors[a].name) << ": "
-      << report_json(r.anchors[a].report, "    ", "\"drift\": " + drift_json(r.anchors[a].drift));
+      << report_json(r.anchors[a].report, "    ",
+                     "\"drift\": " + drift_json(r.anchors[a].drift) + ",\n      \"implausible_drift\": " +
+                         list_json(r.anchors[a].implausible_drift));
   j << "\n  },\n";
   j << "  \"seconds\": {\"generation\": " << num(r.generation_seconds) << ", \"metrics\": " << num(r.metric_seconds) << "}\n}\n";
   return j.str();
@@ -329,7 +379,7 @@ std::string format_eval(const EvalResult& r) {
     std::snprintf(buf, sizeof buf, "  %7s", ("FMD_" + std::to_string(tau)).c_str());
     out += buf;
   }
-  out += "  t-FMD_40  speed  static  diversity (gen/real)\n";
+  out += "  KMD_40 (±se)   t-FMD_40  speed  static  implaus  diversity (gen/real)\n";
   for (const HorizonResult& h : r.horizons) {
     table_row(out, "model @" + std::to_string(h.frames) + " (N=" + std::to_string(h.windows) + ")", h.report, taus);
     if (h.diversity) {
@@ -350,6 +400,21 @@ std::string format_eval(const EvalResult& r) {
       out += buf;
     }
     out += '\n';
+  }
+  if (!r.implausible_drift.empty()) {
+    std::snprintf(buf, sizeof buf, "implausible share per 40-frame block (all samples):");
+    out += buf;
+    for (double d : r.implausible_drift) {
+      std::snprintf(buf, sizeof buf, " %.2f", d);
+      out += buf;
+    }
+    out += '\n';
+  }
+  if (!r.horizons.empty() && !r.horizons.front().report.kmd.empty()) {
+    const KernelDistance& k = r.horizons.front().report.kmd.back().result;
+    std::snprintf(buf, sizeof buf, "KMD = 100 x MMD2_u; KMD_%d N: %ld generated vs %ld real windows\n",
+                  r.horizons.front().report.kmd.back().tau, k.n, k.m);
+    out += buf;
   }
   return out;
 }

@@ -18,11 +18,17 @@
 //  5. Diversity at horizon F: the `samples` sequences of one reference (frames 0..F) form a group;
 //     compared with the real spread of the test windows' frames 0..F (motion_stats.hpp).
 //  6. Drift: FLD of each 40-frame block of generated frames 1..drift_frames of sample 0 of the
-//     drift references against all frames of the test tracks (MetricSuite::fld_drift).
+//     drift references against all frames of the test tracks (MetricSuite::fld_drift), and the
+//     implausible share of each block over all samples of the drift references.
+//     KMD_tau (kernel.hpp) has no small-sample bias and so uses more data: the last 40 frames of
+//     EVERY sample against every tau-frame window of the whole test tracks (stride tau/4). The
+//     implausible share counts every frame of those last 40 frames of every sample.
 //  7. Protocol anchors, scored exactly like a model (same real set, same N), so their numbers
 //     are directly comparable with the model's:
-//       real-train        N real 40-frame train windows (evenly picked): the floor
+//       real-train        N real 40-frame train windows (evenly picked; N x samples for KMD): the floor
 //       static-reference  each reference repeated 40 times: what a model that never moves gets
+//       slowed-train      real train windows played at 0.5x (slowed_anchor): a model that moves
+//                         like real motion but too slowly, as the L2-only baseline does
 //     compute_anchors (anchors.hpp) is reported too; it uses all test windows and so a different N.
 //
 // Generated output and real tracks are both in pixels of their source frames and go through the
@@ -81,7 +87,8 @@ struct EvalResult {
   long references = 0;        ///< test windows used as references
   long test_windows = 0;      ///< test windows available before any subsetting
   std::vector<HorizonResult> horizons;
-  std::vector<FrechetResult> drift;
+  std::vector<FrechetResult> drift;   ///< FLD per block, sample 0 of the drift references
+  std::vector<double> implausible_drift;  ///< implausible share per block, all samples of the drift references
   long drift_references = 0;
   std::vector<AnchorRow> anchors;  ///< compute_anchors on train/test (empty when disabled)
   double generation_seconds = 0, metric_seconds = 0;

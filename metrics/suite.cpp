@@ -2,8 +2,10 @@
 #include "metrics/suite.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
+#include "metrics/evaluation.hpp"
 #include "metrics/motion_stats.hpp"
 
 namespace suhmo::metrics {
@@ -18,6 +20,13 @@ FrechetResult embedded_distance(const FeatureSpace& space, const Eigen::MatrixXd
 }
 
 int evaluation_stride(int tau) { return std::max(1, tau / 2); }
+
+std::vector<TrackMatrix> thinned(std::vector<TrackMatrix> windows, int max_count) {
+  if (max_count <= 0 || windows.size() <= static_cast<std::size_t>(max_count)) return windows;
+  std::vector<TrackMatrix> out;
+  for (std::size_t i : spread_indices(windows.size(), static_cast<std::size_t>(max_count))) out.push_back(std::move(windows[i]));
+  return out;
+}
 
 }  // namespace
 
@@ -34,7 +43,46 @@ MetricSuite MetricSuite::fit(const std::vector<TrackMatrix>& real_train, const S
   const auto map_windows = cut_windows(real_train, len, evaluation_stride(len));
   const Eigen::MatrixXd maps = motion_map_features(map_windows, config.motion_map);
   s.tfmd_space_ = FeatureSpace::fit(maps, {static_cast<int>(maps.cols())}, config.window_components);
+  s.plausibility_ = PlausibilityModel::fit(real_train, config.plausibility);
   return s;
+}
+
+MetricSuite MetricSuite::fit(const std::vector<TrackMatrix>& real_train, const std::vector<TrackMatrix>& held_out,
+                             const SuiteConfig& config) {
+  MetricSuite s = fit(real_train, config);
+  s.calibrate_plausibility(held_out);
+  return s;
+}
+
+KmdScore MetricSuite::kmd(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated, int tau) const {
+  for (const WindowMetric& m : fmd_) {
+    if (m.tau != tau) continue;
+    const int stride = std::max(1, tau / std::max(1, config_.kmd_stride_divisor));
+    const auto real_w = thinned(cut_windows(real, tau, stride), config_.kmd_max_windows);
+    const auto gen_w = thinned(cut_windows(generated, tau, stride), config_.kmd_max_windows);
+    KmdScore k;
+    k.tau = tau;
+    if (real_w.size() < kMinWindows || gen_w.size() < kMinWindows) return k;
+    k.result = kernel_distance(m.space.embed(motion_window_features(real_w, tau)),
+                               m.space.embed(motion_window_features(gen_w, tau)), config_.kernel);
+    k.windows = static_cast<long>(gen_w.size());
+    return k;
+  }
+  throw std::invalid_argument("kmd: tau " + std::to_string(tau) + " is not one of the suite's FMD scales");
+}
+
+std::vector<KmdScore> MetricSuite::kmd(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated) const {
+  std::vector<KmdScore> out;
+  for (const WindowMetric& m : fmd_) {
+    KmdScore k = kmd(real, generated, m.tau);
+    if (k.windows > 0) out.push_back(k);
+  }
+  return out;
+}
+
+std::vector<double> MetricSuite::implausible_drift(const std::vector<TrackMatrix>& generated, int block, int max_frames) const {
+  if (!plausibility_.calibrated()) return {};
+  return plausibility_.block_shares(generated, block, max_frames);
 }
 
 GaussianStats MetricSuite::fld_stats(const std::vector<TrackMatrix>& seqs) const {
@@ -46,7 +94,18 @@ FrechetResult MetricSuite::fld_against(const GaussianStats& real_frames, const s
 }
 
 MetricReport MetricSuite::evaluate(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated) const {
+  return evaluate(real, generated, real, generated);
+}
+
+MetricReport MetricSuite::evaluate(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated,
+                                   const std::vector<TrackMatrix>& kmd_real,
+                                   const std::vector<TrackMatrix>& kmd_generated) const {
   MetricReport r;
+  r.kmd = kmd(kmd_real, kmd_generated);
+  if (plausibility_.calibrated()) {
+    r.implausible_share = plausibility_.implausible_share(kmd_generated);
+    for (const TrackMatrix& g : kmd_generated) r.plausibility_frames += static_cast<long>(g.rows());
+  }
   r.fld = fld_against(fld_stats(real), generated);
   for (const WindowMetric& m : fmd_) {
     const int stride = evaluation_stride(m.tau);

@@ -24,27 +24,22 @@
 
 #include "data/dataset.hpp"
 #include "metrics/anchors.hpp"
+#include "tests/test_real_data.hpp"
 
 using namespace suhmo;
 using namespace suhmo::metrics;
 
 namespace {
 
-const std::string kLandmarks = std::string(SUHMO_SHARED_DATA) + "/landmarks";
-
-// Without the shared data nothing can be measured: warn and pass.
+// Without the real data nothing can be measured: warn and pass.
 bool skip_without_data() {
-  if (std::filesystem::exists(kLandmarks + "/manifest.csv")) return false;
-  WARN("real landmark data not found at " << kLandmarks << "; skipping");
+  if (suhmo::testing::have_real_landmarks()) return false;
+  WARN("real landmark data not found at " << suhmo::testing::real_landmarks_dir() << "; skipping");
   SUCCEED();
   return true;
 }
 
-std::vector<TrackMatrix> split(const std::string& name) {
-  std::vector<TrackMatrix> out;
-  for (const Track& t : data::load_dataset(kLandmarks, name)) out.push_back(t.frames);
-  return out;
-}
+std::vector<TrackMatrix> split(const std::string& name) { return suhmo::testing::real_split(name); }
 
 // Computed once for all [slow] cases of this file.
 const std::vector<AnchorRow>& anchors() {
@@ -131,6 +126,44 @@ TEST_CASE("anchors: doubled speed is caught by FMD and the speed ratio", "[metri
   CHECK(fmd(doubled, 10) > 3 * fmd(real, 10));
   for (int tau : kTaus) CHECK(fmd(doubled, tau) > 1.5 * fmd(real, tau));
   CHECK(doubled.report.speed_ratio > 1.4);
+}
+
+double kmd(const AnchorRow& r, int tau) {
+  for (const KmdScore& k : r.report.kmd)
+    if (k.tau == tau) return k.result.value;
+  throw std::runtime_error("no KMD_" + std::to_string(tau));
+}
+
+// The ordering the metrics must keep on the real test split (docs/metrics.md has the numbers).
+TEST_CASE("anchors: KMD_40 and FMD_40 rank real below every degenerate anchor; plausibility catches drift and noise",
+          "[metrics][anchors]") {
+  if (skip_without_data()) return;
+  const AnchorRow& real = anchor("real");
+  for (const char* name : {"static", "slowed", "jittered", "drifting", "frozen", "noise", "doubled"}) {
+    INFO(name << ": KMD_40 " << kmd(anchor(name), 40) << " vs real " << kmd(real, 40) << ", FMD_40 " << fmd(anchor(name), 40)
+              << " vs " << fmd(real, 40));
+    CHECK(kmd(anchor(name), 40) > kmd(real, 40));
+    CHECK(fmd(anchor(name), 40) > fmd(real, 40));
+  }
+  for (const char* name : {"drifting", "noise"}) {
+    INFO(name << ": implausible " << anchor(name).report.implausible_share << " vs real " << real.report.implausible_share);
+    CHECK(anchor(name).report.implausible_share > real.report.implausible_share);
+    CHECK(anchor(name).implausible_drift.back() > 0.5);
+  }
+  CHECK(real.report.implausible_share < 0.10);
+  CHECK(real.implausible_drift.size() == 10);
+}
+
+TEST_CASE("anchors: slowed, jittered and frozen transformations", "[metrics][anchors]") {
+  TrackMatrix ramp(5, kFrameDim);
+  for (int t = 0; t < 5; ++t) ramp.row(t).setConstant(t);
+  const TrackMatrix slow = slowed_anchor(ramp, 0.5);
+  REQUIRE(slow.rows() == 9);
+  for (int t = 0; t < 9; ++t) CHECK(slow(t, 3) == Approx(0.5 * t));
+  const TrackMatrix frozen = frozen_anchor(ramp, 2);
+  CHECK(frozen(4, 0) == 1.0);
+  CHECK(frozen(1, 0) == 1.0);
+  CHECK(frozen(0, 0) == 0.0);
 }
 
 TEST_CASE("anchors: reversed motion has exactly the real frames", "[metrics][slow]") {

@@ -1,0 +1,110 @@
+// Validation scoring of training snapshots: a small, fast version of the eval protocol
+// (evaluation.hpp) on a held-out *validation* split, for choosing which snapshot a run keeps.
+//
+// Construction (once per run): the metric suite is fitted on the real train tracks and the
+// plausibility threshold calibrated on the validation tracks (their frames' 95th percentile
+// distance to the train bank, so real validation motion scores 5 % by construction). References
+// are validation windows of horizon + 1 frames cut at `stride`, `references` of them evenly
+// spread; the first `drift_references` (evenly spread among those) are also generated out to
+// `drift_frames`. Everything is deterministic given the options.
+//
+// score(generate), per snapshot:
+//   implausible_blocks     implausible share of every `block`-frame block of generated frames
+//                          1..drift_frames (all samples of the drift references), and its max
+//   kmd40                  KMD_40 of generated frames 1..horizon of every sample (40-frame windows
+//                          at stride 10) against every 40-frame validation window (stride 10)
+//   fmd40                  FMD_40 of frames 1..40 of sample 0 against the references' real frames
+//                          1..40 (paired, as in eval; small N, so biased: reported, not ranked on)
+//   speed_ratio_40/_80     mean speed of generated frames 1..40 / 41..80 (all samples) over the
+//                          real frames 1..40 / 41..80 of the reference windows
+//   static_share           near-static share of generated frames 41..80 (all samples)
+//   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
+//
+// Selection rule (SelectionRule, documented in docs/metrics.md): a snapshot is *rejected* when
+// its face stops being a face (max block implausible share > 0.10: twice the real rate), when it
+// moves at the wrong pace (speed ratio at 40 or 80 outside [0.7, 1.3]), or when its samples are
+// identical (diversity ratio at 80 below 0.1). Admitted snapshots rank by KMD_40 (lower is
+// better). selection_score is KMD_40 for admitted snapshots and KMD_40 + 1e6 for rejected ones,
+// so sorting by it (ascending) puts every admitted snapshot first and still orders the rejected
+// ones if a run has nothing better.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "metrics/evaluation.hpp"
+#include "metrics/kernel.hpp"
+#include "metrics/suite.hpp"
+
+namespace suhmo::metrics {
+
+struct SelectionRule {
+  double max_block_implausible = 0.10;
+  double min_speed_ratio = 0.7;
+  double max_speed_ratio = 1.3;
+  double min_diversity = 0.1;
+  double rejected_penalty = 1e6;  ///< added to KMD_40 in selection_score
+};
+
+struct ValidationOptions {
+  int references = 24;       ///< validation windows used as references, evenly spread
+  int samples = 4;           ///< sequences per reference (diversity needs >= 2)
+  int horizon = 80;          ///< frames generated per reference (>= 80: speed ratio and diversity at 80)
+  int stride = 20;           ///< between candidate validation windows
+  int drift_references = 8;  ///< of the references, also generated to drift_frames
+  int drift_frames = 400;
+  int block = 40;
+  std::uint64_t seed = 1;
+  SelectionRule rule;
+};
+
+struct ValidationScore {
+  std::vector<double> implausible_blocks;  ///< per block of the drift generations
+  double max_block_implausible = 0;
+  KernelDistance kmd40;                    ///< x SuiteConfig::kernel.scale
+  double fmd40 = 0;
+  double speed_ratio_40 = 0, speed_ratio_80 = 0;
+  double static_share = 0;
+  double diversity_80 = 0;
+  bool admitted = false;
+  std::string rejected_because;            ///< empty when admitted; else which rule, with the value
+  double selection_score = 0;              ///< lower is better (see the file comment)
+  double seconds = 0;                      ///< generation + metrics
+};
+
+class ValidationScorer {
+ public:
+  /// Fits the suite on `train`, calibrates plausibility on `validation`, picks the references.
+  /// Throws std::invalid_argument on bad options and std::runtime_error when the validation
+  /// tracks give fewer than 2 windows of horizon + 1 frames.
+  ValidationScorer(const std::vector<TrackMatrix>& train, const std::vector<TrackMatrix>& validation,
+                   const ValidationOptions& options = {}, const SuiteConfig& config = {});
+
+  /// Generates from every reference (same GenerateFn contract as evaluate_generator) and scores.
+  ValidationScore score(const GenerateFn& generate) const;
+
+  /// Applies the selection rule to already computed metrics (fills admitted, rejected_because,
+  /// selection_score).
+  void apply_rule(ValidationScore& s) const;
+
+  /// True when a should be preferred to b (a.selection_score < b.selection_score).
+  static bool better(const ValidationScore& a, const ValidationScore& b) { return a.selection_score < b.selection_score; }
+
+  /// One CSV line per snapshot (no newline): the columns of csv_header(), blocks joined by ';'.
+  static std::string csv_header();
+  static std::string csv_row(const ValidationScore& s);
+
+  const MetricSuite& suite() const { return suite_; }
+  const std::vector<TrackMatrix>& references() const { return refs_; }  ///< windows, row 0 = reference
+  const ValidationOptions& options() const { return options_; }
+
+ private:
+  ValidationOptions options_;
+  MetricSuite suite_;
+  std::vector<TrackMatrix> validation_;
+  std::vector<TrackMatrix> refs_;
+  std::vector<bool> is_drift_;
+};
+
+}  // namespace suhmo::metrics

@@ -1,0 +1,152 @@
+// ValidationScorer (metrics/validation.hpp) with stand-in generators on the real data (train
+// fits the suite, the test split plays the validation split): real motion from the reference is
+// admitted and ranks first; a generator that never moves and one whose points random-walk are
+// rejected, each for the reason the rule names.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <random>
+
+#include "metrics/anchors.hpp"
+#include "metrics/motion_stats.hpp"
+#include "metrics/validation.hpp"
+#include "tests/test_real_data.hpp"
+
+using namespace suhmo;
+using namespace suhmo::metrics;
+
+namespace {
+
+bool skip_without_data() {
+  if (suhmo::testing::have_real_landmarks()) return false;
+  WARN("real landmark data not found at " << suhmo::testing::real_landmarks_dir() << "; skipping");
+  SUCCEED();
+  return true;
+}
+
+struct Fixture {
+  std::vector<TrackMatrix> train, validation;
+  ValidationScorer scorer;
+};
+
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    auto train = suhmo::testing::real_split("train");
+    auto validation = suhmo::testing::real_split("test");
+    ValidationScorer s(train, validation);
+    return Fixture{std::move(train), std::move(validation), std::move(s)};
+  }();
+  return f;
+}
+
+// Frame t of a track played forwards and backwards (so any length stays real motion).
+Eigen::RowVectorXd ping_pong(const TrackMatrix& track, Eigen::Index t) {
+  const Eigen::Index n = track.rows(), period = 2 * (n - 1);
+  Eigen::Index u = t % period;
+  if (u >= n) u = period - u;
+  return track.row(u);
+}
+
+// Real motion from the reference: sample 0 is the real continuation; sample k adds to the
+// reference the displacements of the same track starting 37 k frames later (same identity,
+// other real motion), so samples differ as real motions do.
+GenerateFn real_motion(const std::vector<TrackMatrix>& tracks) {
+  return [&tracks](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t) {
+    for (const TrackMatrix& tr : tracks)
+      for (Eigen::Index t0 = 0; t0 < tr.rows(); ++t0) {
+        if (tr.row(t0) != ref) continue;
+        std::vector<TrackMatrix> out;
+        for (int k = 0; k < samples; ++k) {
+          TrackMatrix s(frames + 1, kFrameDim);
+          const Eigen::Index start = t0 + 37 * k;
+          const Eigen::RowVectorXd origin = ping_pong(tr, start);
+          for (int t = 0; t <= frames; ++t) s.row(t) = ref + (ping_pong(tr, start + t) - origin);
+          out.push_back(std::move(s));
+        }
+        return out;
+      }
+    throw std::runtime_error("reference not found in the validation tracks");
+  };
+}
+
+GenerateFn still() {
+  return [](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t) {
+    return std::vector<TrackMatrix>(static_cast<std::size_t>(samples), static_anchor(ref, frames + 1));
+  };
+}
+
+GenerateFn random_walk(double speed) {
+  return [speed](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::vector<TrackMatrix> out;
+    for (int k = 0; k < samples; ++k) out.push_back(noise_anchor(ref, frames + 1, speed, rng));
+    return out;
+  };
+}
+
+}  // namespace
+
+TEST_CASE("validation scorer: real motion is admitted and beats static and random-walk generators", "[metrics][validation]") {
+  if (skip_without_data()) return;
+  const Fixture& f = fixture();
+  CHECK(f.scorer.references().size() == 24);
+  const ValidationScore good = f.scorer.score(real_motion(f.validation));
+  const ValidationScore bad_still = f.scorer.score(still());
+  const ValidationScore bad_walk = f.scorer.score(random_walk(mean_speed(f.validation)));
+  INFO("real:   " << ValidationScorer::csv_row(good));
+  INFO("static: " << ValidationScorer::csv_row(bad_still));
+  INFO("walk:   " << ValidationScorer::csv_row(bad_walk));
+  CHECK(good.implausible_blocks.size() == 10);
+  CHECK(good.admitted);
+  CHECK(good.speed_ratio_40 == Approx(1.0).margin(0.2));
+  CHECK(good.diversity_80 > 0.3);
+  CHECK(good.max_block_implausible <= 0.10);
+
+  CHECK_FALSE(bad_still.admitted);
+  CHECK(bad_still.speed_ratio_40 == 0.0);
+  CHECK(bad_still.static_share == 1.0);
+  CHECK(bad_still.kmd40.value > 3 * good.kmd40.value);
+
+  CHECK_FALSE(bad_walk.admitted);
+  CHECK(bad_walk.max_block_implausible > 0.5);
+  CHECK(bad_walk.rejected_because.find("implausible") != std::string::npos);
+
+  CHECK(ValidationScorer::better(good, bad_still));
+  CHECK(ValidationScorer::better(good, bad_walk));
+  // Fast enough to run on every kept snapshot (the stand-ins cost nothing to generate).
+  CHECK(good.seconds < 10.0);
+  CHECK(ValidationScorer::csv_row(good).find(',') != std::string::npos);
+}
+
+TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {
+  if (skip_without_data()) return;
+  const Fixture& f = fixture();
+  ValidationScore s;
+  s.kmd40.value = 2.0;
+  s.max_block_implausible = 0.05, s.speed_ratio_40 = 1.0, s.speed_ratio_80 = 1.0, s.diversity_80 = 0.8;
+  f.scorer.apply_rule(s);
+  CHECK(s.admitted);
+  CHECK(s.selection_score == 2.0);
+  ValidationScore t = s;
+  t.max_block_implausible = 0.2;
+  f.scorer.apply_rule(t);
+  CHECK_FALSE(t.admitted);
+  CHECK(t.selection_score > 1e5);
+  t = s, t.speed_ratio_80 = 0.5;
+  f.scorer.apply_rule(t);
+  CHECK(t.rejected_because.find("speed ratio at 80") != std::string::npos);
+  t = s, t.diversity_80 = 0.01;
+  f.scorer.apply_rule(t);
+  CHECK(t.rejected_because.find("diversity") != std::string::npos);
+}
+
+TEST_CASE("validation scorer: bad options and too little validation data", "[metrics][validation]") {
+  const std::vector<TrackMatrix> tiny{TrackMatrix::Random(50, kFrameDim)};
+  ValidationOptions o;
+  o.samples = 1;
+  CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
+  o = {};
+  o.horizon = 40;
+  CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
+  CHECK_THROWS_AS(ValidationScorer(tiny, {}, {}), std::invalid_argument);
+}

@@ -1,0 +1,24 @@
+// Where tests find the real landmark dataset (train and test splits with a manifest): one
+// function, so moving the data is a one-line change.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "data/dataset.hpp"
+
+namespace suhmo::testing {
+
+inline std::string real_landmarks_dir() { return std::string(SUHMO_SHARED_DATA) + "/landmarks"; }
+
+inline bool have_real_landmarks() { return std::filesystem::exists(real_landmarks_dir() + "/manifest.csv"); }
+
+/// The frames of every track of one split.
+inline std::vector<TrackMatrix> real_split(const std::string& name) {
+  std::vector<TrackMatrix> out;
+  for (const Track& t : data::load_dataset(real_landmarks_dir(), name)) out.push_back(t.frames);
+  return out;
+}
+
+}  // namespace suhmo::testing
