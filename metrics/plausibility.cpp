@@ -121,10 +121,11 @@ Eigen::VectorXd PlausibilityModel::distances(const std::vector<TrackMatrix>& seq
   constexpr Eigen::Index kBlock = 512;
   for (Eigen::Index b0 = 0; b0 < n; b0 += kBlock) {
     const Eigen::Index nb = std::min(kBlock, n - b0);
-    const Eigen::MatrixXd cross = q.middleRows(b0, nb) * bank_.transpose();
+    // bank x block, so each query's scan over the bank runs down one contiguous column.
+    const Eigen::MatrixXd cross = bank_ * q.middleRows(b0, nb).transpose();
     for (Eigen::Index i = 0; i < nb; ++i) {
       const double qn = q.row(b0 + i).squaredNorm();
-      const double best = (bank_norms_.transpose().array() - 2 * cross.row(i).array()).minCoeff();
+      const double best = (bank_norms_.array() - 2 * cross.col(i).array()).minCoeff();
       out(b0 + i) = std::sqrt(std::max(0.0, qn + best));
     }
   }

@@ -42,7 +42,17 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   if (o.block < 1 || o.drift_frames < o.block) fail("drift_frames must be >= block >= 1");
   if (validation.empty()) fail("no validation tracks");
   suite_ = MetricSuite::fit(train, validation, config);
-  refs_ = reference_windows(validation, o.horizon + 1, o.stride, o.references);
+  // References start from faces the yardstick itself calls faces: a real frame beyond the
+  // threshold (5 % of them) would make even a perfect model look implausible from frame 1 on.
+  std::vector<TrackMatrix> candidates;
+  for (TrackMatrix& w : cut_windows(validation, o.horizon + 1, o.stride))
+    if (suite_.plausibility().distances(TrackMatrix(w.topRows(1)))(0) <= suite_.plausibility().threshold())
+      candidates.push_back(std::move(w));
+  if (candidates.size() < 2)
+    throw std::runtime_error("validation scorer: the validation tracks give " + std::to_string(candidates.size()) +
+                             " usable window(s) of " + std::to_string(o.horizon + 1) + " frames; at least 2 are needed");
+  refs_.clear();
+  for (std::size_t i : spread_indices(candidates.size(), static_cast<std::size_t>(o.references))) refs_.push_back(candidates[i]);
   is_drift_.assign(refs_.size(), false);
   for (std::size_t i : spread_indices(refs_.size(), static_cast<std::size_t>(o.drift_references))) is_drift_[i] = true;
 }

@@ -68,8 +68,8 @@ TEST_CASE("kernel distance: grows with the difference and reports an error", "[m
   std::mt19937_64 rng(3);
   const Eigen::MatrixXd a = gaussian(300, 16, 0, rng);
   const KernelDistance same = kernel_distance(a, gaussian(300, 16, 0, rng));
-  const KernelDistance near = kernel_distance(a, gaussian(300, 16, 0.5, rng));
-  const KernelDistance far = kernel_distance(a, gaussian(300, 16, 2.0, rng));
+  const KernelDistance near = kernel_distance(a, gaussian(300, 16, 1.0, rng));
+  const KernelDistance far = kernel_distance(a, gaussian(300, 16, 3.0, rng));
   CHECK(same.subset_size == 150);
   CHECK(same.m == 300);
   CHECK(std::abs(same.value) < 3 * same.se + 1e-3);

@@ -61,8 +61,8 @@ Eigen::Vector2d centroid(const Eigen::Ref<const Eigen::RowVectorXd>& f, int firs
 
 TEST_CASE("plausibility: alignment removes translation, scale and rotation, not reflection", "[metrics][plausibility]") {
   data::SynthOptions o;
-  o.clips = 1;
-  o.frames = 2;
+  o.clips = 2;
+  o.frames = 50;
   const TrackMatrix face = data::synthesise(o).front().frames;
   const Eigen::RowVectorXd target = align_shape(face.row(0), align_shape(face.row(0), Eigen::RowVectorXd::Zero(kFrameDim)));
   Eigen::RowVectorXd moved = face.row(0);

@@ -39,17 +39,17 @@ const Fixture& fixture() {
   return f;
 }
 
-// Frame t of a track played forwards and backwards (so any length stays real motion).
-Eigen::RowVectorXd ping_pong(const TrackMatrix& track, Eigen::Index t) {
+// Frame u of a track reflected at both ends, for any integer u (any length stays real motion).
+Eigen::RowVectorXd reflected(const TrackMatrix& track, Eigen::Index u) {
   const Eigen::Index n = track.rows(), period = 2 * (n - 1);
-  Eigen::Index u = t % period;
+  u = ((u % period) + period) % period;
   if (u >= n) u = period - u;
   return track.row(u);
 }
 
-// Real motion from the reference: sample 0 is the real continuation; sample k adds to the
-// reference the displacements of the same track starting 37 k frames later (same identity,
-// other real motion), so samples differ as real motions do.
+// Real frames from the reference on: sample 0 plays the track on, sample 1 backwards, samples 2
+// and 3 the same but turning round after 20 frames. Every frame is a real frame of the reference's
+// own track, and the samples differ as real motions do.
 GenerateFn real_motion(const std::vector<TrackMatrix>& tracks) {
   return [&tracks](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t) {
     for (const TrackMatrix& tr : tracks)
@@ -57,10 +57,9 @@ GenerateFn real_motion(const std::vector<TrackMatrix>& tracks) {
         if (tr.row(t0) != ref) continue;
         std::vector<TrackMatrix> out;
         for (int k = 0; k < samples; ++k) {
+          const Eigen::Index dir = k % 2 == 0 ? 1 : -1;
           TrackMatrix s(frames + 1, kFrameDim);
-          const Eigen::Index start = t0 + 37 * k;
-          const Eigen::RowVectorXd origin = ping_pong(tr, start);
-          for (int t = 0; t <= frames; ++t) s.row(t) = ref + (ping_pong(tr, start + t) - origin);
+          for (Eigen::Index t = 0; t <= frames; ++t) s.row(t) = reflected(tr, t0 + dir * (k >= 2 && t > 20 ? 40 - t : t));
           out.push_back(std::move(s));
         }
         return out;

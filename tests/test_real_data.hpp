@@ -2,6 +2,7 @@
 // function, so moving the data is a one-line change.
 #pragma once
 
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -10,7 +11,11 @@
 
 namespace suhmo::testing {
 
-inline std::string real_landmarks_dir() { return std::string(SUHMO_SHARED_DATA) + "/landmarks"; }
+/// SUHMO_LANDMARKS_DIR overrides the default (e.g. a worktree whose ../shared is elsewhere).
+inline std::string real_landmarks_dir() {
+  if (const char* dir = std::getenv("SUHMO_LANDMARKS_DIR"); dir != nullptr && *dir != '\0') return dir;
+  return std::string(SUHMO_SHARED_DATA) + "/landmarks";
+}
 
 inline bool have_real_landmarks() { return std::filesystem::exists(real_landmarks_dir() + "/manifest.csv"); }
 
