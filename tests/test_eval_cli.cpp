@@ -221,16 +221,24 @@ TEST_CASE("eval: a tiny trained model gives valid JSON with the expected keys", 
   for (int h = 0; h < 2; ++h) {
     const Json& item = hs.items[static_cast<std::size_t>(h)];
     CHECK(item.at("windows").number == 6);
-    for (const char* k : {"FLD", "FMD_10", "FMD_20", "FMD_40", "t-FMD_40", "speed_ratio", "static_share"}) {
+    for (const char* k : {"FLD", "FMD_10", "FMD_20", "FMD_40", "t-FMD_40", "speed_ratio", "static_share", "KMD_40_se",
+                          "implausible_share"}) {
       INFO(k);
       CHECK(score(j, h, k) >= 0);
     }
+    for (const char* k : {"KMD_10", "KMD_20", "KMD_40"}) CHECK(item.at("scores").has(k));
     CHECK(item.at("diversity").has("ratio"));
-    CHECK(item.at("protocol_anchors").has("static-reference"));
-    CHECK(item.at("protocol_anchors").has("real-train"));
+    for (const char* a : {"static-reference", "real-train", "slowed-train"}) {
+      INFO(a);
+      CHECK(item.at("protocol_anchors").has(a));
+      CHECK(item.at("protocol_anchors").at(a).has("KMD_40"));
+      CHECK(item.at("protocol_anchors").at(a).has("implausible_share"));
+    }
   }
   CHECK(j.at("drift").at("fld").items.size() == 3);  // 120 frames = 3 blocks of 40
-  for (const char* k : {"real", "static", "noise", "reversed", "doubled"}) {
+  CHECK(j.at("drift").at("implausible_share").items.size() == 3);
+  CHECK(j.at("metric_names").has("KMD_tau"));
+  for (const char* k : {"real", "static", "noise", "reversed", "doubled", "slowed", "jittered", "drifting", "frozen"}) {
     INFO(k);
     CHECK(j.at("anchors").has(k));
   }

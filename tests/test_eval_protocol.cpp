@@ -87,8 +87,15 @@ TEST_CASE("eval protocol: an oracle replaying the real continuation scores ~0", 
     CHECK(h.report.speed_ratio == Approx(1.0));
     REQUIRE(h.diversity.has_value());
     CHECK(h.diversity->generated == Approx(0.0).margin(1e-12));  // identical samples
-    REQUIRE(h.anchors.size() == 2);
+    REQUIRE(h.anchors.size() == 3);
     CHECK(h.anchors[1].name == "static-reference");
+    CHECK(h.anchors[2].name == "slowed-train");
+    CHECK(h.anchors[2].report.speed_ratio < h.anchors[0].report.speed_ratio);
+    // Every sample of every reference enters KMD (2 samples here), the paired sample 0 the FMD.
+    REQUIRE(h.report.kmd.size() == 3);
+    CHECK(h.report.kmd.back().tau == 40);
+    CHECK(h.report.kmd.back().result.n == 2 * h.windows);
+    CHECK(h.anchors[0].report.kmd.back().result.n == 2 * h.windows);
     CHECK(fmd(h.anchors[1].report, 40) > 1.0);
   }
   CHECK(r.drift.size() == 3);

@@ -1,22 +1,8 @@
 // Anchors on the real data (train fits the suite and supplies the anchors, test is the reference):
-// real motion must score best, and each degradation must be caught by the metrics meant to catch
-// it (see metrics/anchors.hpp). Computing all anchors takes ~10 s, so those cases are [slow]; one
-// reduced check (static vs real on FMD_20 and t-FMD) runs with the default suite.
-//
-// Measured (2026-12, shared data train 28 tracks / test 10 tracks, default SuiteConfig,
-// 40-frame windows at stride 20; FLD drift = 10 blocks of 40 frames):
-//   anchor        FLD   FMD_10   FMD_20   FMD_40  t-FMD_40  speed  static  FLD drift
-//   real        15.40     1.33     1.63     2.09      4.39   0.97    0.00  18.82..19.27
-//   static      15.21     7.96     8.32     6.58     12.62   0.00    1.00  19.50..19.50
-//   noise       18.02     6.60     7.08     5.55      4.32   1.00    0.00  22.33..113.58
-//   reversed    15.40     1.14     1.38     1.53      4.32   0.97    0.00  19.27..18.82
-//   doubled     15.30     7.76     4.67     3.77      3.70   1.60    0.00  22.26..26.35
-// Reading: FLD is dominated by the identity gap between train and test (~15) and is blind to
-// static, reversed or doubled motion by design (it scores single frames). t-FMD catches static
-// (3x) but not noise or doubling at 40 frames. Reversed motion is indistinguishable from real on
-// every metric here (FMD even a little lower: sampling noise), so nothing is asserted for it except
-// the exact FLD identity. The doubled speed ratio is 1.6, not 2: tracking jitter (~0.5 px per
-// frame, data README) does not double when frames are dropped.
+// each degradation must be caught by the metrics meant to catch it (see metrics/anchors.hpp).
+// Computing all anchors takes ~90 s of CPU, so those cases are [slow] (scripts/test.sh --slow);
+// one reduced check (static vs real on FMD_20 and t-FMD) and the transformations themselves run
+// with the default suite. docs/metrics.md has the current table.
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -45,7 +31,7 @@ std::vector<TrackMatrix> split(const std::string& name) { return suhmo::testing:
 const std::vector<AnchorRow>& anchors() {
   static const std::vector<AnchorRow> rows = [] {
     auto r = compute_anchors(split("train"), split("test"));
-    std::cout << format_anchors(r);
+    std::cout << format_anchors(r) << format_anchor_ratios(r);
     return r;
   }();
   return rows;
@@ -134,20 +120,28 @@ double kmd(const AnchorRow& r, int tau) {
   throw std::runtime_error("no KMD_" + std::to_string(tau));
 }
 
-// The ordering the metrics must keep on the real test split (docs/metrics.md has the numbers).
-TEST_CASE("anchors: KMD_40 and FMD_40 rank real below every degenerate anchor; plausibility catches drift and noise",
-          "[metrics][anchors]") {
+// The ordering the metrics keep on the real test split (docs/metrics.md has every number and
+// explains the anchors that KMD_40 / FMD_40 do not rank above real: slowed and frozen motion
+// is closer to the test split's small displacements than real train motion is, jitter lives
+// outside the 16 kept components, and shape drift is not motion; the speed ratio, static share
+// and implausible share catch those).
+TEST_CASE("anchors: KMD_40 and FMD_40 rank real below static, noise and doubled; plausibility catches drift and noise",
+          "[metrics][slow]") {
   if (skip_without_data()) return;
   const AnchorRow& real = anchor("real");
-  for (const char* name : {"static", "slowed", "jittered", "drifting", "frozen", "noise", "doubled"}) {
+  for (const char* name : {"static", "noise", "doubled"}) {
     INFO(name << ": KMD_40 " << kmd(anchor(name), 40) << " vs real " << kmd(real, 40) << ", FMD_40 " << fmd(anchor(name), 40)
               << " vs " << fmd(real, 40));
     CHECK(kmd(anchor(name), 40) > kmd(real, 40));
-    CHECK(fmd(anchor(name), 40) > fmd(real, 40));
+    CHECK(fmd(anchor(name), 40) > 2 * fmd(real, 40));
   }
+  CHECK(fmd(anchor("frozen"), 40) > fmd(real, 40));
+  CHECK(anchor("slowed").report.speed_ratio < 0.6);
+  CHECK(anchor("jittered").report.speed_ratio > 1.3);
+  CHECK(anchor("frozen").report.static_share > 0.2);
   for (const char* name : {"drifting", "noise"}) {
     INFO(name << ": implausible " << anchor(name).report.implausible_share << " vs real " << real.report.implausible_share);
-    CHECK(anchor(name).report.implausible_share > real.report.implausible_share);
+    CHECK(anchor(name).report.implausible_share > real.report.implausible_share + 0.05);
     CHECK(anchor(name).implausible_drift.back() > 0.5);
   }
   CHECK(real.report.implausible_share < 0.10);
