@@ -1,4 +1,4 @@
-// The evaluation protocol of `suhmo eval` (paper §4.1-4.3, issue 4), library-side so it can be
+// The evaluation protocol of `suhmo eval` (paper §4.1-4.3), library-side so it can be
 // tested without a model: a generator is anything that turns one reference pose into sequences.
 //
 // Protocol (one run of `evaluate_generator`):

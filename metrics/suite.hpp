@@ -97,7 +97,8 @@ class MetricSuite {
 
   /// KMD_tau for every tau (windows at the dense KMD stride, capped at kmd_max_windows per set).
   std::vector<KmdScore> kmd(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated) const;
-  /// KMD for one tau of SuiteConfig::fmd_taus; nullopt-like empty result (m = n = 0) with too few windows.
+  /// KMD for one tau of SuiteConfig::fmd_taus (windows = 0 when either set has fewer than 2 windows;
+  /// throws std::invalid_argument for any other tau).
   KmdScore kmd(const std::vector<TrackMatrix>& real, const std::vector<TrackMatrix>& generated, int tau) const;
 
   /// Implausible share of each `block`-frame block of `generated` (PlausibilityModel::block_shares).

@@ -4,9 +4,10 @@
 // Construction (once per run): the metric suite is fitted on the real train tracks and the
 // plausibility threshold calibrated on the validation tracks (their frames' 95th percentile
 // distance to the train bank, so real validation motion scores 5 % by construction). References
-// are validation windows of horizon + 1 frames cut at `stride`, `references` of them evenly
-// spread; the first `drift_references` (evenly spread among those) are also generated out to
-// `drift_frames`. Everything is deterministic given the options.
+// are validation windows of horizon + 1 frames cut at `stride` whose first frame is itself
+// plausible (a real frame beyond the threshold would make a perfect model look implausible),
+// `references` of them evenly spread; `drift_references` of those (evenly spread) are also
+// generated out to `drift_frames`. Everything is deterministic given the options.
 //
 // score(generate), per snapshot:
 //   implausible_blocks     implausible share of every `block`-frame block of generated frames
