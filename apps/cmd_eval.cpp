@@ -88,7 +88,7 @@ int run_eval(int argc, char** argv) {
     ("max-references", "use at most this many test windows, evenly spread (0 = all)", cxxopts::value<int>()->default_value("0"))
     ("drift-references", "references generated out to --drift-frames for the drift curve (0 = none)", cxxopts::value<int>()->default_value("16"))
     ("drift-frames", "length of the drift generations", cxxopts::value<int>()->default_value("400"))
-    ("no-anchors", "skip the anchor table (compute_anchors, ~10 s on the shared data)")
+    ("no-anchors", "skip the anchor table (compute_anchors, about 90 s of CPU on the shared data)")
     ("seed", "random seed (partner transforms, anchors)", cxxopts::value<unsigned long long>()->default_value("1"))
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
     ("json", "write the results as JSON to this file", cxxopts::value<std::string>())

@@ -58,7 +58,7 @@ struct EvalOptions {
   int drift_frames = 400;
   int drift_block = 40;
   std::uint64_t seed = 1;
-  bool anchors = true;                ///< also run compute_anchors (about 10 s on the shared data)
+  bool anchors = true;                ///< also run compute_anchors (about 90 s of CPU on the shared data: 9 anchors, KMD and plausibility on each)
 };
 
 /// Throws std::invalid_argument naming the option when a value is out of range.
