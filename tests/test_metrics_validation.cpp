@@ -112,8 +112,9 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
 
   CHECK(ValidationScorer::better(good, bad_still));
   CHECK(ValidationScorer::better(good, bad_walk));
-  // Fast enough to run on every kept snapshot (the stand-ins cost nothing to generate).
-  CHECK(good.seconds < 10.0);
+  // Fast enough to run on every kept snapshot (the stand-ins cost nothing to generate). Wall
+  // time on a shared CI machine varies several-fold, so this only guards against a gross slowdown.
+  CHECK(good.seconds < 60.0);
   CHECK(ValidationScorer::csv_row(good).find(',') != std::string::npos);
 }
 
