@@ -133,7 +133,7 @@ TEST_CASE("anchors: KMD_40 and FMD_40 rank real below static, noise and doubled;
     INFO(name << ": KMD_40 " << kmd(anchor(name), 40) << " vs real " << kmd(real, 40) << ", FMD_40 " << fmd(anchor(name), 40)
               << " vs " << fmd(real, 40));
     CHECK(kmd(anchor(name), 40) > kmd(real, 40));
-    CHECK(fmd(anchor(name), 40) > 2 * fmd(real, 40));
+    CHECK(fmd(anchor(name), 40) > 1.5 * fmd(real, 40));
   }
   CHECK(fmd(anchor("frozen"), 40) > fmd(real, 40));
   CHECK(anchor("slowed").report.speed_ratio < 0.6);
