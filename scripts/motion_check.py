@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Checks that a trained model keeps a face, moves and varies, the way issue 3 defines it.
+"""Checks that a trained model keeps a face (inter-ocular distance), moves (speed) and varies (samples differ).
 
 For every track of a split, frame 0 is the reference: `suhmo generate` makes S samples of N frames.
 Reported: inter-ocular distance (IOD) relative to the reference (min, max over all frames),

@@ -5,8 +5,9 @@ for the final report). GAN training does not improve monotonically, so the last 
 often not the best one.
 
 Score of a snapshot (lower is better): the worst of |log(IOD ratio)| over all frames relative to
-log(1.4), and |log(speed ratio)| relative to log(2); a score <= 1 meets issue 3's IOD and speed
-criteria on those references.
+log(1.4), and |log(speed ratio)| relative to log(2); a score <= 1 means the face keeps its size
+(IOD within a factor 1.4 of the reference's) and moves at a real speed (within a factor 2) on those
+references.
 
     /usr/bin/python3 scripts/select_snapshot.py RUNDIR [--data DIR] [--split train] [--refs 6]
                                                 [--samples 2] [--frames 400] [--copy-to DIR]

@@ -1,4 +1,4 @@
-// Input validation through the CLI (issue 7): every bad .npy, manifest, checkpoint and flag gives
+// Input validation through the CLI: every bad .npy, manifest, checkpoint and flag gives
 // a message naming the file or flag and the problem, and a non-zero exit (1 for a bad file, 2
 // for a bad flag), never a crash.
 #include <catch2/catch.hpp>

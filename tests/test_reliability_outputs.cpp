@@ -1,4 +1,4 @@
-// Outputs are never half-written (issue 7): `generate`, `render`, `synth` and `extract` killed at
+// Outputs are never half-written: `generate`, `render`, `synth` and `extract` killed at
 // random moments, or hitting a full disk (file-size limit), leave either nothing or the previous
 // complete file under the final name, and no temporary files after an error.
 #include <catch2/catch.hpp>

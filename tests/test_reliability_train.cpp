@@ -1,4 +1,4 @@
-// Fault tests of `suhmo train` (issue 7): SIGKILL at random moments, SIGINT/SIGTERM, resumed runs
+// Fault tests of `suhmo train`: SIGKILL at random moments, SIGINT/SIGTERM, resumed runs
 // that reproduce an uninterrupted one, and a full disk (simulated with a file-size limit).
 // Every run is a tiny model (--hidden 16 --batch 4 --pred-len 8) on 4 synthetic clips.
 #include <catch2/catch.hpp>
