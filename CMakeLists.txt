@@ -52,7 +52,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 # suhmo_common: precision-independent code (file formats, data pipeline, metrics, rasteriser)
 # ---------------------------------------------------------------------------------------------
-file(GLOB SUHMO_COMMON_SOURCES CONFIGURE_DEPENDS data/*.cpp metrics/*.cpp media/*.cpp)
+file(GLOB SUHMO_COMMON_SOURCES CONFIGURE_DEPENDS data/*.cpp raster/*.cpp metrics/*.cpp media/*.cpp)
 add_library(suhmo_common STATIC ${SUHMO_COMMON_SOURCES})
 target_include_directories(suhmo_common PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/suhmo>)
@@ -110,6 +110,7 @@ endif()
 # The command-line program: build/suhmo (float32)
 # ---------------------------------------------------------------------------------------------
 file(GLOB SUHMO_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
+list(REMOVE_ITEM SUHMO_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/suhmo_bench.cpp)  # suhmo_bench's main (bench/)
 add_executable(suhmo ${SUHMO_APP_SOURCES})
 target_link_libraries(suhmo PRIVATE suhmo_f32_objects cxxopts::cxxopts suhmo_build_flags)
 if(TARGET suhmo_extract)
@@ -141,7 +142,7 @@ include(CMakePackageConfigHelpers)
 install(TARGETS suhmo_common suhmo_f32 suhmo_f64 ${SUHMO_DNNL_TARGET} EXPORT suhmoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS suhmo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(dir autograd nn models losses data metrics media)
+foreach(dir autograd nn models losses data raster metrics media)
   install(DIRECTORY ${dir}/ DESTINATION include/suhmo/${dir} FILES_MATCHING PATTERN "*.hpp")
 endforeach()
 install(EXPORT suhmoTargets NAMESPACE suhmo:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/suhmo)

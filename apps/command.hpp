@@ -25,6 +25,11 @@ struct Command {
 
 bool register_command(const Command& c);
 const std::vector<Command>& commands();
+/// The registered command called `name`, or nullptr.
+const Command* find_command(const char* name);
+/// Runs `command` (argv[0] names it in messages) and turns its exceptions into the exit code
+/// and message described above.
+int run_command(const Command& command, int argc, char** argv);
 
 }  // namespace suhmo::cli
 

@@ -9,6 +9,7 @@ target_link_libraries(suhmo PRIVATE suhmo_bench_model_f32)
 
 # The float64 objects come in as plain objects, without their usage requirements: the bench's own
 # sources are compiled for float32 (SUHMO_REAL=float) only.
-add_executable(suhmo_bench bench_main.cpp ${PROJECT_SOURCE_DIR}/apps/cmd_bench.cpp alloc_counter.cpp precision_check.cpp
+add_executable(suhmo_bench ${PROJECT_SOURCE_DIR}/apps/suhmo_bench.cpp ${PROJECT_SOURCE_DIR}/apps/command.cpp
+               ${PROJECT_SOURCE_DIR}/apps/cmd_bench.cpp alloc_counter.cpp precision_check.cpp
                $<TARGET_OBJECTS:suhmo_f64_objects> $<TARGET_OBJECTS:suhmo_bench_model_f64>)
 target_link_libraries(suhmo_bench PRIVATE suhmo_bench_model_f32 suhmo_f32_objects cxxopts::cxxopts suhmo_build_flags)

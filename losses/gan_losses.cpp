@@ -5,13 +5,13 @@
 SUHMO_BEGIN
 namespace losses {
 
-Var discriminator_hinge(const models::Scores& real, const models::Scores& fake) {
+Var discriminator_hinge(const Scores& real, const Scores& fake) {
   Var loss = ad::add(ad::hinge_real(real.frame), ad::hinge_fake(fake.frame));
   loss = ad::add(loss, ad::add(ad::hinge_real(real.marginal), ad::hinge_fake(fake.marginal)));
   return ad::add(loss, ad::add(ad::hinge_real(real.joint), ad::hinge_fake(fake.joint)));
 }
 
-Var generator_adversarial(const models::Scores& fake) {
+Var generator_adversarial(const Scores& fake) {
   Var sum = ad::add(ad::add(ad::mean_all(fake.frame), ad::mean_all(fake.marginal)), ad::mean_all(fake.joint));
   return ad::neg(sum);
 }

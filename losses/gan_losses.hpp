@@ -4,7 +4,10 @@
 //   G: sum_s -mean D_s(fake) + lambda L2
 #pragma once
 
-#include "models/discriminator.hpp"
+#include <vector>
+
+#include "autograd/tape.hpp"
+#include "losses/scores.hpp"
 
 SUHMO_BEGIN
 namespace losses {
@@ -12,9 +15,9 @@ namespace losses {
 using ad::Var;
 
 /// Sum over the frame, marginal and joint streams of the hinge D loss.
-Var discriminator_hinge(const models::Scores& real, const models::Scores& fake);
+Var discriminator_hinge(const Scores& real, const Scores& fake);
 /// Sum over the three streams of -mean D(fake).
-Var generator_adversarial(const models::Scores& fake);
+Var generator_adversarial(const Scores& fake);
 /// The authors' l2_loss: mean over frames and landmarks of the squared Euclidean distance
 /// between generated and real [pos, vel, acc] (= 2 x the element-wise MSE, since each landmark
 /// has an x and a y). `fake` and `real` are lists of per-frame features (B, 408).

@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "data/landmarks.hpp"
-#include "media/image.hpp"
-#include "media/raster.hpp"
+#include "raster/image.hpp"
+#include "raster/raster.hpp"
 #include "media/warp.hpp"
 
 namespace suhmo::media {

@@ -13,7 +13,7 @@
 #include <memory>
 #include <string>
 
-#include "media/image.hpp"
+#include "raster/image.hpp"
 
 namespace suhmo::media {
 

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "media/image.hpp"
+#include "raster/image.hpp"
 
 namespace suhmo::media {
 

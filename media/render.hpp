@@ -9,8 +9,8 @@
 
 #include "data/landmarks.hpp"
 #include "data/npy.hpp"
-#include "media/image.hpp"
-#include "media/raster.hpp"
+#include "raster/image.hpp"
+#include "raster/raster.hpp"
 
 namespace suhmo::media {
 

@@ -14,8 +14,8 @@
 #include <span>
 #include <vector>
 
-#include "media/image.hpp"
-#include "media/raster.hpp"
+#include "raster/image.hpp"
+#include "raster/raster.hpp"
 
 namespace suhmo::media {
 

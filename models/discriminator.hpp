@@ -9,6 +9,7 @@
 
 #include <vector>
 
+#include "losses/scores.hpp"
 #include "models/generator.hpp"
 
 SUHMO_BEGIN
@@ -51,11 +52,7 @@ class SequenceDiscriminator : public nn::Module {
   std::unique_ptr<nn::MLP> head_;
 };
 
-struct Scores {
-  Var frame;     ///< (frames*B, 1)
-  Var marginal;  ///< (B, 1)
-  Var joint;     ///< (B/2, 1), or (B,1) from the second marginal D of the one-sample-D ablation
-};
+using losses::Scores;
 
 class Discriminators {
  public:

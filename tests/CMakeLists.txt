@@ -33,3 +33,6 @@ foreach(threads 1 2)
     set_tests_properties(${exe}_omp${threads} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=${threads}" TIMEOUT 900)
   endforeach()
 endforeach()
+
+# The folders' include layering (scripts/check_layers.sh): no cycle, no dependency upwards.
+add_test(NAME check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh ${PROJECT_SOURCE_DIR})

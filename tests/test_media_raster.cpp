@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "media/raster.hpp"
+#include "raster/raster.hpp"
 
 using namespace suhmo;
 using namespace suhmo::media;

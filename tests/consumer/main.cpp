@@ -9,7 +9,7 @@
 #include "autograd/ops.hpp"
 #include "data/synth.hpp"
 #include "media/image_io.hpp"
-#include "media/raster.hpp"
+#include "raster/raster.hpp"
 #include "models/animator.hpp"
 #include "models/generator.hpp"
 

@@ -1,5 +1,5 @@
 // Image containers: compositing, blitting, bilinear sampling, 8-bit conversion.
-#include "media/image.hpp"
+#include "raster/image.hpp"
 
 #include <algorithm>
 #include <cmath>

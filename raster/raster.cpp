@@ -1,5 +1,5 @@
 // Rasterisation: anti-aliased display drawing, the metrics' binary dots, motion maps.
-#include "media/raster.hpp"
+#include "raster/raster.hpp"
 
 #include <algorithm>
 #include <cmath>
