@@ -50,9 +50,10 @@ if(SUHMO_SANITIZE)
 endif()
 
 # ---------------------------------------------------------------------------------------------
-# suhmo_common: precision-independent code (file formats, data pipeline, metrics, rasteriser)
+# suhmo_common: precision-independent code (atomic file output, file formats, data pipeline,
+# metrics, rasteriser)
 # ---------------------------------------------------------------------------------------------
-file(GLOB SUHMO_COMMON_SOURCES CONFIGURE_DEPENDS data/*.cpp raster/*.cpp metrics/*.cpp media/*.cpp)
+file(GLOB SUHMO_COMMON_SOURCES CONFIGURE_DEPENDS io/*.cpp data/*.cpp raster/*.cpp metrics/*.cpp media/*.cpp)
 add_library(suhmo_common STATIC ${SUHMO_COMMON_SOURCES})
 target_include_directories(suhmo_common PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/suhmo>)
@@ -142,7 +143,7 @@ include(CMakePackageConfigHelpers)
 install(TARGETS suhmo_common suhmo_f32 suhmo_f64 ${SUHMO_DNNL_TARGET} EXPORT suhmoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS suhmo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(dir autograd nn models losses data raster metrics media)
+foreach(dir io autograd nn models losses data raster metrics media)
   install(DIRECTORY ${dir}/ DESTINATION include/suhmo/${dir} FILES_MATCHING PATTERN "*.hpp")
 endforeach()
 install(EXPORT suhmoTargets NAMESPACE suhmo:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/suhmo)

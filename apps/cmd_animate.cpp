@@ -25,8 +25,8 @@
 #ifdef SUHMO_HAVE_EXTRACT
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
+#include "io/atomic_file.hpp"
 #include "media/animate.hpp"
-#include "media/atomic_file.hpp"
 #include "media/extract/extract.hpp"
 #include "media/image_io.hpp"
 #include "models/animator.hpp"
@@ -128,16 +128,16 @@ int run_animate(int argc, char** argv) {
   const media::PhotoAnimation anim(photo, {reference.data(), static_cast<size_t>(reference.size())}, tracks, po);
 
   // The track goes to its temp name first, so a failing GIF leaves neither output behind.
-  std::unique_ptr<media::AtomicFile> track_file;
+  std::unique_ptr<suhmo::io::AtomicFile> track_file;
   if (!track_out.empty()) {
-    track_file = std::make_unique<media::AtomicFile>(track_out);
+    track_file = std::make_unique<suhmo::io::AtomicFile>(track_out);
     std::vector<float> buffer;
     buffer.reserve(static_cast<size_t>(samples) * (frames + 1) * 136);
     for (const auto& t : tracks)
       for (Eigen::Index r = 0; r < t.rows(); ++r)
         for (int i = 0; i < 136; ++i) buffer.push_back(static_cast<float>(t(r, i)));
-    suhmo::data::write_npy(track_file->temp_path(), {static_cast<size_t>(samples), static_cast<size_t>(frames + 1), 68, 2},
-                           buffer.data());
+    track_file->write(suhmo::data::encode_npy(
+        {static_cast<size_t>(samples), static_cast<size_t>(frames + 1), 68, 2}, buffer.data()));
   }
   const media::PhotoAnimationReport rep = media::write_photo_animation_gif(out, anim, fps);
   if (track_file) track_file->commit();

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <numeric>
 #include <optional>
 #include <random>
@@ -28,6 +29,7 @@
 #include "bench/hooks.hpp"
 #include "bench/peer_gan.hpp"
 #include "data/synth.hpp"
+#include "io/atomic_file.hpp"
 #include "models/animator.hpp"
 #include "models/trainer.hpp"
 
@@ -509,9 +511,14 @@ int run_bench(int argc, char** argv) {
   }
   const std::string out = a["json"].as<std::string>();
   if (!out.empty()) {
-    std::ofstream f(out, std::ios::app);
-    if (!f) throw std::runtime_error(out + ": cannot write");
-    f << js.done() << "\n";
+    // Appending rewrites the file through write_file_atomic: a crash or a full disk can then
+    // not leave a half line that breaks every reader of the JSON lines.
+    std::string lines;
+    if (std::ifstream previous{out, std::ios::binary}) {
+      lines.assign(std::istreambuf_iterator<char>(previous), std::istreambuf_iterator<char>());
+      if (previous.bad()) throw std::runtime_error(out + ": cannot read the lines written before");
+    }
+    suhmo::io::write_file_atomic(out, lines + js.done() + "\n");
   }
   return 0;
 }

@@ -19,7 +19,7 @@
 #ifdef SUHMO_HAVE_EXTRACT
 #include <unistd.h>
 
-#include "media/atomic_file.hpp"
+#include "media/image_io.hpp"
 #include "media/extract/extract.hpp"
 #include "media/resample.hpp"
 #endif

@@ -19,7 +19,6 @@
 
 #include "apps/command.hpp"
 #include "data/npy.hpp"
-#include "media/atomic_file.hpp"
 #include "media/gif.hpp"
 #include "media/image_io.hpp"
 #include "media/render.hpp"

@@ -1,16 +1,9 @@
-// Crash-safe file output: a file is either absent, its old version, or complete.
-//
-// Outputs (datasets, manifests) are written to `path + ".tmp"`, flushed to disk with fsync and
-// renamed over `path`; rename is atomic on POSIX, so a reader or a crash never sees half a file.
+// data::write_file_atomic is io::write_file_atomic (io/atomic_file.hpp), kept under this name
+// for the callers that still include it from here.
 #pragma once
 
-#include <string>
-#include <string_view>
+#include "io/atomic_file.hpp"
 
 namespace suhmo::data {
-
-/// Writes `bytes` to `path` atomically. Throws std::runtime_error naming the path on any failure
-/// (e.g. disk full), leaving no temporary file behind.
-void write_file_atomic(const std::string& path, std::string_view bytes);
-
+using io::write_file_atomic;
 }  // namespace suhmo::data

@@ -10,7 +10,7 @@
 #include <set>
 #include <stdexcept>
 
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 namespace suhmo::data {
 
@@ -191,7 +191,7 @@ void write_manifest(const std::string& path, const std::vector<ManifestRow>& row
     for (const std::string& col : extra_columns) fields.push_back(row.get(col));
     write_record(out, fields);
   }
-  write_file_atomic(path, out);
+  io::write_file_atomic(path, out);
 }
 
 }  // namespace suhmo::data

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <iterator>
 
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 namespace suhmo::data {
 
@@ -254,10 +254,10 @@ std::string encode_npy(const std::vector<std::size_t>& shape, const float* data)
 std::string encode_npy(const std::vector<std::size_t>& shape, const double* data) { return encode(shape, data, "<f8"); }
 
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const float* data) {
-  write_file_atomic(path, encode_npy(shape, data));
+  io::write_file_atomic(path, encode_npy(shape, data));
 }
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const double* data) {
-  write_file_atomic(path, encode_npy(shape, data));
+  io::write_file_atomic(path, encode_npy(shape, data));
 }
 
 }  // namespace suhmo::data

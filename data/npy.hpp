@@ -38,7 +38,7 @@ NpyArray read_npy(const std::string& path);
 std::string encode_npy(const std::vector<std::size_t>& shape, const float* data);
 std::string encode_npy(const std::vector<std::size_t>& shape, const double* data);
 
-/// Writes a .npy file atomically (see atomic_file.hpp); throws std::runtime_error naming `path`.
+/// Writes a .npy file atomically (see io/atomic_file.hpp); throws std::runtime_error naming `path`.
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const float* data);
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const double* data);
 

@@ -1,4 +1,4 @@
-# libFuzzer targets for the three parsers that read untrusted files (issue 7). A standalone
+# libFuzzer targets for the three parsers that read untrusted files. A standalone
 # project, built with clang (libFuzzer ships with clang, not gcc) by scripts/fuzz.sh:
 #
 #   CXX=clang++ cmake -S fuzz -B build-fuzz && cmake --build build-fuzz -j2
@@ -32,12 +32,12 @@ target_include_directories(fuzz_flags INTERFACE ${ROOT})
 target_link_libraries(fuzz_flags INTERFACE Eigen3::Eigen)
 
 # Precision-independent file-format code.
-add_library(fuzz_data OBJECT ${ROOT}/data/npy.cpp ${ROOT}/data/manifest.cpp ${ROOT}/data/atomic_file.cpp)
+add_library(fuzz_data OBJECT ${ROOT}/data/npy.cpp ${ROOT}/data/manifest.cpp ${ROOT}/io/atomic_file.cpp)
 target_link_libraries(fuzz_data PRIVATE fuzz_flags)
 
 # The float32 numeric library (checkpoints and the configs stored in them).
 file(GLOB NUMERIC ${ROOT}/autograd/*.cpp ${ROOT}/nn/*.cpp ${ROOT}/models/*.cpp ${ROOT}/losses/*.cpp)
-file(GLOB DATA_ALL ${ROOT}/data/*.cpp)
+file(GLOB DATA_ALL ${ROOT}/io/*.cpp ${ROOT}/data/*.cpp)
 add_library(fuzz_numeric OBJECT ${NUMERIC} ${DATA_ALL})
 target_compile_definitions(fuzz_numeric PUBLIC SUHMO_REAL=float SUHMO_REAL_NS=real_f32)
 target_link_libraries(fuzz_numeric PRIVATE fuzz_flags OpenMP::OpenMP_CXX)

@@ -8,10 +8,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include "media/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 #ifdef SUHMO_HAVE_GIFLIB
-#include <fcntl.h>
 #include <gif_lib.h>
 #include <unistd.h>
 
@@ -67,7 +66,7 @@ int gif_delay_for_fps(double fps) {
 #ifdef SUHMO_HAVE_GIFLIB
 
 struct GifWriter::Impl {
-  AtomicFile file;
+  io::AtomicFile file;
   GifFileType* gif = nullptr;
   explicit Impl(const std::string& path) : file(path) {}
   ~Impl() {
@@ -75,7 +74,7 @@ struct GifWriter::Impl {
     if (gif != nullptr) EGifCloseFile(gif, &err);
   }
   [[noreturn]] void fail(const char* what, int code) const {
-    throw std::runtime_error("cannot write GIF " + file.final_path() + ": " + what + " (" +
+    throw std::runtime_error("cannot write GIF " + file.path() + ": " + what + " (" +
                              (GifErrorString(code) ? GifErrorString(code) : "unknown error") + ")");
   }
 };
@@ -96,9 +95,9 @@ GifWriter::GifWriter(const std::string& path, int width, int height, int delay_c
     : impl_(std::make_unique<Impl>(path)), width_(width), height_(height), delay_cs_(delay_cs) {
   if (width <= 0 || height <= 0 || width > 65535 || height > 65535)
     throw std::invalid_argument("cannot write GIF " + path + ": bad size");
-  // Opened here rather than by EGifOpenFileName, which creates files with mode 0600: with
-  // 0666 the umask decides, as for the PNG outputs.
-  const int fd = ::open(impl_->file.temp_path().c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+  // giflib closes the descriptor it is given; a duplicate keeps the AtomicFile's own open for
+  // the fsync in commit().
+  const int fd = ::dup(impl_->file.fd());
   if (fd < 0) throw std::runtime_error("cannot write GIF " + path + ": " + std::strerror(errno));
   int err = 0;
   impl_->gif = EGifOpenFileHandle(fd, &err);  // owns fd from here on; EGifCloseFile closes it
@@ -150,7 +149,7 @@ void GifWriter::add_frame(const Image& frame) {
 
 void GifWriter::close() {
   if (!impl_ || impl_->gif == nullptr) throw std::logic_error("GifWriter: already closed");
-  if (frames_ == 0) throw std::runtime_error("cannot write GIF " + impl_->file.final_path() + ": no frames");
+  if (frames_ == 0) throw std::runtime_error("cannot write GIF " + impl_->file.path() + ": no frames");
   int err = 0;
   const int rc = EGifCloseFile(impl_->gif, &err);
   impl_->gif = nullptr;  // EGifCloseFile frees it even on error

@@ -2,6 +2,7 @@
 #include "media/image_io.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -9,7 +10,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STB_IMAGE_IMPLEMENTATION
@@ -33,15 +34,14 @@ void append_bytes(void* context, void* data, int size) {
   static_cast<std::string*>(context)->append(static_cast<const char*>(data), static_cast<std::size_t>(size));
 }
 
-// Encoded in memory and written with write_file_atomic, which checks every write, fsyncs and
-// renames: stbi_write_png ignores fwrite/fclose errors, so on a full disk it reported success
-// for a truncated file, which the rename then put under the final name (issue 7).
+// Encoded in memory and written with write_file_atomic, which checks every write: stbi_write_png
+// ignores fwrite/fclose errors, so on a full disk it would report success for a truncated file.
 void write_png_bytes(const std::string& path, const std::uint8_t* px, int w, int h, int comp) {
   if (w <= 0 || h <= 0) throw std::runtime_error("cannot write " + path + ": empty image");
   std::string png;
   if (stbi_write_png_to_func(append_bytes, &png, w, h, comp, px, w * comp) == 0)
     throw std::runtime_error("cannot write " + path + ": PNG encoding failed");
-  data::write_file_atomic(path, png);
+  io::write_file_atomic(path, png);
 }
 }  // namespace
 
@@ -67,6 +67,12 @@ Image read_image(const std::string& path) {
   std::unique_ptr<stbi_uc, void (*)(void*)> px(stbi_load(path.c_str(), &w, &h, &comp, 3), stbi_image_free);
   if (!px) throw std::runtime_error("cannot read image " + path + ": " + stbi_failure_reason());
   return Image::from_rgb8(px.get(), w, h);
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
 }
 
 }  // namespace suhmo::media

@@ -13,7 +13,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <set>
+
+#include "io/atomic_file.hpp"
 
 SUHMO_BEGIN
 namespace nn {
@@ -230,45 +233,6 @@ void check_header(const std::uint8_t* data, std::size_t size, const std::string&
 
 std::string errno_text(int err) { return std::strerror(err); }
 
-// ---------------------------------------------------------------------------------------------
-// Atomic file output
-// ---------------------------------------------------------------------------------------------
-
-/// Writes all of `bytes` to a new file `tmp` and fsyncs it; throws with errno's text.
-void write_and_sync(const std::string& tmp, const std::string& bytes) {
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw CheckpointError("cannot create '" + tmp + "': " + errno_text(errno));
-  const char* p = bytes.data();
-  std::size_t left = bytes.size();
-  int err = 0;
-  while (left > 0 && err == 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) err = n < 0 ? errno : EIO;
-    else {
-      p += n;
-      left -= static_cast<std::size_t>(n);
-    }
-  }
-  if (err == 0 && ::fsync(fd) != 0) err = errno;
-  // close() can report a delayed write error (e.g. on network file systems), so check it too.
-  if (::close(fd) != 0 && err == 0) err = errno;
-  if (err != 0) throw CheckpointError("cannot write '" + tmp + "': " + errno_text(err));
-}
-
-/// After a rename the directory entry itself must reach the disk, or a crash can lose the file.
-void sync_directory(const std::string& path) {
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) throw CheckpointError("saved '" + path + "' but cannot open its directory to sync: " + errno_text(errno));
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0 && err != EINVAL)  // some file systems cannot fsync directories; nothing to do then
-    throw CheckpointError("saved '" + path + "' but cannot sync its directory: " + errno_text(err));
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -407,16 +371,15 @@ Checkpoint parse_checkpoint(const std::uint8_t* data, std::size_t size, const st
 
 void save_checkpoint(const std::string& path, const Checkpoint& ck) {
   const std::string bytes = serialize_checkpoint(ck);
-  const std::string tmp = path + ".tmp";
+  std::optional<io::AtomicFile> file;
   try {
-    write_and_sync(tmp, bytes);
-    if (std::rename(tmp.c_str(), path.c_str()) != 0)
-      throw CheckpointError("cannot rename '" + tmp + "' to '" + path + "': " + errno_text(errno));
-  } catch (const CheckpointError& e) {
-    ::unlink(tmp.c_str());  // the previous checkpoint at `path` was never touched
+    file.emplace(path);
+    file->write(bytes);
+    file->commit();
+  } catch (const std::runtime_error& e) {
+    if (file && file->committed()) throw CheckpointError(std::string("save_checkpoint: ") + e.what());
     throw CheckpointError(std::string("save_checkpoint: ") + e.what() + " (the previous '" + path + "', if any, is unchanged)");
   }
-  sync_directory(path);
 }
 
 Checkpoint load_checkpoint(const std::string& path) {

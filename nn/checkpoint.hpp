@@ -88,7 +88,8 @@ std::string serialize_checkpoint(const Checkpoint& checkpoint);
 /// entry point: any input either parses or throws CheckpointError.
 Checkpoint parse_checkpoint(const std::uint8_t* data, std::size_t size, const std::string& name);
 
-/// Writes atomically: `path.tmp`, fsync, rename over `path`, fsync the directory. On any failure
+/// Writes atomically (io/atomic_file.hpp): a unique temporary file, fsync, rename over `path`,
+/// fsync the directory. On any failure
 /// (e.g. "No space left on device") it throws naming the path, removes the temporary file and
 /// leaves an existing `path` as it was.
 void save_checkpoint(const std::string& path, const Checkpoint& checkpoint);

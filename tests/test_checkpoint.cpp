@@ -14,6 +14,7 @@
 #include <catch2/catch.hpp>
 
 #include "nn/checkpoint.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::nn;
@@ -50,10 +51,17 @@ Checkpoint make_checkpoint(ad::ParamStore& s, Adam& adam) {
 
 std::vector<Real> values_of(const ad::ParamStore& s) { return {s.values(), s.values() + s.size()}; }
 
+/// The folder this file's tests share (made once, removed at exit).
 std::string temp_dir() {
-  fs::path d = fs::temp_directory_path() / ("suhmo_ckpt_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d.string();
+  static const std::string dir = suhmo::test::temp_dir("checkpoint").string();
+  return dir;
+}
+
+/// True when `dir` holds no temporary file of an atomic write.
+bool no_temp_files(const std::string& dir) {
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp") != std::string::npos) return false;
+  return true;
 }
 
 std::string read_bytes(const std::string& path) {
@@ -83,7 +91,7 @@ TEST_CASE("checkpoint round trip keeps values, Adam state and extras", "[checkpo
   const Checkpoint ck = make_checkpoint(s, adam);
   const std::string path = temp_dir() + "/roundtrip.ckpt";
   save_checkpoint(path, ck);
-  REQUIRE_FALSE(fs::exists(path + ".tmp"));
+  REQUIRE(no_temp_files(temp_dir()));
 
   const Checkpoint back = load_checkpoint(path);
   CHECK(back.kind == "suhmo-gan");
@@ -303,18 +311,18 @@ TEST_CASE("a failed save leaves the previous checkpoint intact", "[checkpoint]")
     REQUIRE(WIFEXITED(status));
     REQUIRE(WEXITSTATUS(status) == 0);  // 1: save did not fail; 2: message lacks path or reason
     REQUIRE(read_bytes(path) == old_bytes);
-    REQUIRE_FALSE(fs::exists(path + ".tmp"));
+    REQUIRE(no_temp_files(dir));
     REQUIRE_NOTHROW(load_checkpoint(path));
   }
   SECTION("target directory missing") {
     REQUIRE_THROWS_WITH(save_checkpoint(dir + "/no/such/dir/x.ckpt", ck),
-                        Catch::Contains(dir + "/no/such/dir/x.ckpt.tmp") && Catch::Contains("No such file"));
+                        Catch::Contains(dir + "/no/such/dir/x.ckpt") && Catch::Contains("No such file"));
   }
   SECTION("target is a directory: rename fails, the tmp file is removed") {
     const std::string target = dir + "/a_directory";
     fs::create_directories(target + "/child");
     REQUIRE_THROWS_WITH(save_checkpoint(target, ck), Catch::Contains("cannot rename"));
-    REQUIRE_FALSE(fs::exists(target + ".tmp"));
+    REQUIRE(no_temp_files(dir));
   }
   SECTION("overwriting succeeds and replaces the content") {
     Checkpoint next = ck;

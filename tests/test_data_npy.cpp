@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "data/npy.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo::data;
 
@@ -33,9 +34,7 @@ std::string parse_error(const std::string& bytes) {
 
 const std::string kGood = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }";
 
-std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("suhmo_npy_" + std::to_string(::getpid()) + "_" + name)).string();
-}
+std::string temp_path(const std::string& name) { return (suhmo::test::temp_dir("npy") / name).string(); }
 
 }  // namespace
 
@@ -53,7 +52,8 @@ TEST_CASE("npy: float32 and float64 round trip through a file", "[data]") {
   const NpyArray b = read_npy(path64);
   CHECK(b.shape == std::vector<std::size_t>{2, 1, 2});
   CHECK(b.data == d);
-  CHECK_FALSE(std::filesystem::exists(path64 + ".tmp"));
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(path64).parent_path()))
+    CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
   std::filesystem::remove(path32);
   std::filesystem::remove(path64);
 }

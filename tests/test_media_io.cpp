@@ -11,10 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "media/atomic_file.hpp"
 #include "media/gif.hpp"
 #include "media/image_io.hpp"
 #include "media/resample.hpp"
+#include "tests/temp_dir.hpp"
 
 #ifdef SUHMO_HAVE_GIFLIB
 #include <gif_lib.h>
@@ -23,14 +23,9 @@
 using namespace suhmo;
 using namespace suhmo::media;
 namespace fs = std::filesystem;
+using suhmo::test::temp_dir;
 
 namespace {
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("suhmo_test_media_io_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 std::string head_bytes(const fs::path& p, size_t n) {
   std::ifstream in(p, std::ios::binary);
@@ -87,24 +82,9 @@ TEST_CASE("image IO errors name the file", "[media]") {
   fs::remove_all(dir);
 }
 
-TEST_CASE("AtomicFile removes its temp file unless committed", "[media]") {
-  const fs::path dir = temp_dir("atomic");
-  const std::string target = (dir / "out.bin").string();
-  {
-    AtomicFile f(target);
-    std::ofstream(f.temp_path()) << "partial";
-  }
-  CHECK_FALSE(fs::exists(target));
-  CHECK_FALSE(leftover_temp_files(dir));
-  {
-    AtomicFile f(target);
-    std::ofstream(f.temp_path()) << "done";
-    f.commit();
-  }
-  CHECK(head_bytes(target, 10) == "done");
+TEST_CASE("lower_extension picks the output format", "[media]") {
   CHECK(lower_extension("a/B.PNG") == ".png");
   CHECK(lower_extension("folder") == "");
-  fs::remove_all(dir);
 }
 
 TEST_CASE("the GIF palette holds the cube and greys", "[media]") {
