@@ -11,6 +11,7 @@
 #include "data/dataset.hpp"
 #include "data/manifest.hpp"
 #include "data/npy.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::data;
@@ -19,18 +20,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A fresh empty folder, removed at scope exit.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    static int counter = 0;
-    path = fs::temp_directory_path() / ("suhmo_ds_" + std::to_string(::getpid()) + "_" + tag + std::to_string(counter++));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
 
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
@@ -73,7 +62,7 @@ TEST_CASE("manifest: quoted fields with commas, quotes and newlines", "[data]") 
 }
 
 TEST_CASE("manifest: read, validate and write back", "[data]") {
-  TempDir dir("manifest");
+  const fs::path dir = suhmo::test::temp_dir("manifest");
   write_text(dir / "a.npy", "");
   write_text(dir / "b.npy", "");
   const std::string m = dir / "manifest.csv";
@@ -110,41 +99,41 @@ TEST_CASE("manifest: read, validate and write back", "[data]") {
 }
 
 TEST_CASE("dataset: [T,68,2] and [T,136] files, sorted folder listing", "[data]") {
-  TempDir dir("shapes");
+  const fs::path dir = suhmo::test::temp_dir("shapes");
   write_track(dir / "b.npy", ramp(12), true);
   write_track(dir / "a.npy", ramp(20));
-  const auto tracks = load_dataset(dir.path.string());
+  const auto tracks = load_dataset(dir.string());
   REQUIRE(tracks.size() == 2);
   CHECK(tracks[0].file == "a.npy");
   CHECK(tracks[0].frames == ramp(20));
   CHECK(tracks[1].frames == ramp(12));
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string(), "train"); }), Contains("no manifest"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string(), "train"); }), Contains("no manifest"));
 
   const std::vector<float> bad(5 * 68 * 3);
   write_npy(dir / "c.npy", {5, 68, 3}, bad.data());
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("c.npy") && Contains("(5, 68, 3)"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("c.npy") && Contains("(5, 68, 3)"));
   write_npy(dir / "c.npy", {1, 68, 2}, bad.data());
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("c.npy") && Contains("at least 2"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("c.npy") && Contains("at least 2"));
 }
 
 TEST_CASE("dataset: empty folder, missing folder", "[data]") {
-  TempDir dir("empty");
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("no .npy files"));
+  const fs::path dir = suhmo::test::temp_dir("empty");
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("no .npy files"));
   CHECK_THAT(error_of([] { load_dataset("/nonexistent/folder"); }), Contains("does not exist"));
 }
 
 TEST_CASE("dataset: split selection through the manifest", "[data]") {
-  TempDir dir("splits");
+  const fs::path dir = suhmo::test::temp_dir("splits");
   write_track(dir / "a.npy", ramp(12));
   write_track(dir / "b.npy", ramp(14));
   write_text(dir / "manifest.csv", "file,identity,split,frames\na.npy,anna,train,12\nb.npy,bob,test,14\n");
-  CHECK(load_dataset(dir.path.string()).size() == 2);
-  const auto test = load_dataset(dir.path.string(), "test");
+  CHECK(load_dataset(dir.string()).size() == 2);
+  const auto test = load_dataset(dir.string(), "test");
   REQUIRE(test.size() == 1);
   CHECK(test[0].identity == "bob");
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string(), "valid"); }), Contains("'valid'") && Contains("'test', 'train'"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string(), "valid"); }), Contains("'valid'") && Contains("'test', 'train'"));
   write_text(dir / "manifest.csv", "file,frames\na.npy,13\n");
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("a.npy") && Contains("manifest says 13"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("a.npy") && Contains("manifest says 13"));
 }
 
 TEST_CASE("dataset: NaN gaps up to 3 frames are interpolated, longer ones split", "[data]") {
@@ -174,16 +163,16 @@ TEST_CASE("dataset: NaN gaps up to 3 frames are interpolated, longer ones split"
 }
 
 TEST_CASE("dataset: NaN-only and Inf tracks are errors naming the file", "[data]") {
-  TempDir dir("nan");
+  const fs::path dir = suhmo::test::temp_dir("nan");
   TrackMatrix m = ramp(10);
   m.setConstant(kNaN);
   write_track(dir / "dead.npy", m);
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("dead.npy") && Contains("no frame without NaN"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("dead.npy") && Contains("no frame without NaN"));
   fs::remove(dir / "dead.npy");
   m = ramp(10);
   m(3, 3) = std::numeric_limits<double>::infinity();
   write_track(dir / "inf.npy", m);
-  CHECK_THAT(error_of([&] { load_dataset(dir.path.string()); }), Contains("inf.npy") && Contains("frame 3"));
+  CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("inf.npy") && Contains("frame 3"));
 }
 
 TEST_CASE("dataset: the shared real landmarks load (train split)", "[data]") {

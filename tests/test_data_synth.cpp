@@ -10,6 +10,7 @@
 #include "data/dataset.hpp"
 #include "data/preprocess.hpp"
 #include "data/synth.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::data;
@@ -17,11 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string temp_dir(const std::string& tag) {
-  const fs::path p = fs::temp_directory_path() / ("suhmo_synth_" + std::to_string(::getpid()) + "_" + tag);
-  fs::remove_all(p);
-  return p.string();
-}
+std::string temp_dir(const std::string& tag) { return (suhmo::test::temp_dir("synth") / tag).string(); }
 
 std::string file_bytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

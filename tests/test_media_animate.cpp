@@ -16,6 +16,7 @@
 #include "data/npy.hpp"
 #include "media/animate.hpp"
 #include "media/image_io.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 namespace fs = std::filesystem;
@@ -130,7 +131,7 @@ TEST_CASE("PhotoAnimation: panels side by side, downscaled photos, fold count", 
   }
 #ifdef SUHMO_HAVE_GIFLIB  // GIF output needs giflib (SUHMO_WITH_MEDIA)
   SECTION("a GIF of it") {
-    const fs::path gif = fs::temp_directory_path() / ("suhmo_test_photo_anim_" + std::to_string(::getpid()) + ".gif");
+    const fs::path gif = suhmo::test::temp_dir("photo_anim") / "anim.gif";
     const media::PhotoAnimation anim(photo, ref, tracks);
     const media::PhotoAnimationReport r = media::write_photo_animation_gif(gif.string(), anim, 25);
     CHECK(r.frames == 5);
@@ -164,22 +165,10 @@ std::string slurp(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-// Removes the test's folder when the test process ends.
-struct RemoveAtExit {
-  fs::path dir;
-  ~RemoveAtExit() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
 // A 3-iteration model on 4 synthetic clips, trained once per test process.
 const fs::path& tiny_model_dir() {
   static const fs::path dir = [] {
-    const fs::path d = fs::temp_directory_path() / ("suhmo_test_animate_" + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    static const RemoveAtExit cleanup{d};
+    const fs::path d = suhmo::test::temp_dir("animate");
     const std::string data = (d / "data").string(), run = (d / "run").string();
     REQUIRE(run_suhmo("synth --out " + data + " --clips 4 --frames 120") == 0);
     REQUIRE(run_suhmo("train --data " + data + " --out " + run + " --iters 3 --hidden 16 --batch 4 --threads 1 --quiet",

@@ -19,10 +19,12 @@
 #include "data/npy.hpp"
 #include "media/extract/extract.hpp"
 #include "media/image_io.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::media;
 namespace fs = std::filesystem;
+using suhmo::test::temp_dir;
 
 namespace {
 const std::string kMedia = std::string(SUHMO_SHARED_DATA) + "/media/";
@@ -47,12 +49,6 @@ FaceLandmarker& shared_landmarker() {
   return lm;
 }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("suhmo_test_extract_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 int run_suhmo(const std::string& args) {
   const std::string cmd = std::string(SUHMO_BINARY) + " " + args + " >/dev/null 2>&1";

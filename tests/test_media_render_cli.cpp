@@ -16,17 +16,13 @@
 #include "data/landmarks.hpp"
 #include "data/npy.hpp"
 #include "media/image_io.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 namespace fs = std::filesystem;
+using suhmo::test::temp_dir;
 
 namespace {
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("suhmo_test_render_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 // Exit code of `suhmo <args>` (output discarded).
 int run_suhmo(const std::string& args) {

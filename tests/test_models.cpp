@@ -12,6 +12,7 @@
 #include "nn/checkpoint.hpp"
 #include "models/trainer.hpp"
 #include "tests/module_check.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
@@ -494,7 +495,7 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
   // The average does not change training: the raw G is the one without an average.
   CHECK((weights(trainer.generator()) - weights(plain.generator())).cwiseAbs().maxCoeff() == 0);
 
-  const std::string file = (std::filesystem::temp_directory_path() / ("suhmo_ema_" + std::to_string(::getpid()) + ".bin")).string();
+  const std::string file = (suhmo::test::temp_dir("ema") / "ema.bin").string();
   nn::save_checkpoint(file, trainer.checkpoint());
   models::LoadedGenerator loaded = models::load_generator(file);
   CHECK(loaded.averaged);

@@ -21,28 +21,13 @@
 #include <thread>
 #include <vector>
 
+#include "tests/temp_dir.hpp"
+
 namespace reliability {
 
 namespace fs = std::filesystem;
 
-/// Removes every folder made by temp_dir when the test process exits.
-struct TempDirs {
-  std::vector<fs::path> dirs;
-  ~TempDirs() {
-    std::error_code ec;
-    for (const fs::path& d : dirs) fs::remove_all(d, ec);
-  }
-};
-
-/// A fresh, empty folder under the system temp dir, unique to this process and `name`.
-inline fs::path temp_dir(const std::string& name) {
-  static TempDirs all;
-  const fs::path dir = fs::temp_directory_path() / ("suhmo_reliability_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  all.dirs.push_back(dir);
-  return dir;
-}
+using suhmo::test::temp_dir;
 
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -30,6 +30,7 @@
 #include "nn/linear.hpp"
 #include "nn/lstm.hpp"
 #include "nn/optim.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
@@ -172,7 +173,7 @@ struct Fresh {
 TEST_CASE("a missing or outdated fixture says how to regenerate it", "[parity]") {
   REQUIRE_THROWS_WITH(Golden("no_such_fixture"), Catch::Contains("missing PyTorch fixture") &&
                                                       Catch::Contains("re-run scripts/make_golden.py"));
-  const std::string path = (std::filesystem::temp_directory_path() / "suhmo_golden_version_test.bin").string();
+  const std::string path = (suhmo::test::temp_dir("golden_version") / "outdated.bin").string();
   {
     std::ofstream out(path, std::ios::binary);
     const std::uint32_t header[2] = {kGoldenVersion + 1, 0};
