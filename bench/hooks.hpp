@@ -13,7 +13,8 @@ namespace suhmo::bench_hooks {
 /// Heap blocks handed out so far (malloc family and operator new, all threads); -1 when the
 /// counting allocator is not linked in.
 std::int64_t heap_allocations() __attribute__((weak));
-/// Prints (stderr) the call stacks of the next `count` allocations.
+/// Records the call stacks of the next `count` allocations and prints them (stderr, grouped by
+/// stack) when the program exits.
 void trace_allocations(int count) __attribute__((weak));
 
 struct PrecisionReport {

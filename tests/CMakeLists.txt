@@ -17,7 +17,7 @@ file(GLOB SUHMO_TEST_F32_SOURCES CONFIGURE_DEPENDS f32/*.cpp)
 set(SUHMO_TEST_EXES suhmo_tests)
 if(SUHMO_TEST_F32_SOURCES)
 list(APPEND SUHMO_TEST_EXES suhmo_tests_f32)
-add_executable(suhmo_tests_f32 ${SUHMO_TEST_F32_SOURCES})
+add_executable(suhmo_tests_f32 ${SUHMO_TEST_F32_SOURCES} ${PROJECT_SOURCE_DIR}/bench/alloc_counter.cpp)
 target_link_libraries(suhmo_tests_f32 PRIVATE suhmo_f32_objects Catch2::Catch2WithMain suhmo_build_flags)
 target_compile_definitions(suhmo_tests_f32 PRIVATE
   SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SUHMO_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"

@@ -21,12 +21,12 @@
 #include "nn/layers.hpp"
 #include "nn/lstm.hpp"
 #include "nn/optim.hpp"
-#include "tests/f32/alloc_counter.hpp"
+#include "bench/alloc_counter.hpp"
 
 using namespace suhmo;
 using ad::Var;
-using test::AllocCounts;
-using test::alloc_counts;
+using alloc_counter::AllocCounts;
+using alloc_counter::alloc_counts;
 
 namespace {
 
@@ -126,7 +126,7 @@ StepCounts measure(Step&& step, int warmup, int measured) {
 
 // Measured per warm step (float32, g++ 12, Eigen 3.4, -march=native; the maximum over OMP_NUM_THREADS
 // 1 and 2) with the engine and models as of this test's commit. The bounds keep regressions out;
-// The plain LSTM step allocates nothing (the goal of issue 2, asserted below); the SUHMo trainer
+// The plain LSTM step allocates nothing (asserted below); the SUHMo trainer
 // still allocates (per-step std::vector<Var> lists in models/ and the data pipeline), so its
 // [!mayfail] case states the goal and this bound keeps it from growing.
 // To see where the blocks come from: suhmo_tests_f32 "[alloc-trace]" -s
@@ -136,7 +136,7 @@ constexpr std::uint64_t kTrainerBlocksPerStep = 600;  // RNN variant; measured 3
 }  // namespace
 
 TEST_CASE("the allocation counter counts new, new[], aligned new and malloc", "[alloc]") {
-  if (!test::alloc_counting_available()) {
+  if (!alloc_counter::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
   }
@@ -198,7 +198,7 @@ StepCounts trainer_step_counts(models::Variant variant) {
             << " bytes); tape arena " << ad::tape().arena().bytes_reserved() << " bytes reserved")
 
 TEST_CASE("a training step of a small LSTM model allocates no more heap blocks than measured", "[alloc]") {
-  if (!test::alloc_counting_available()) {
+  if (!alloc_counter::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
   }
@@ -207,18 +207,18 @@ TEST_CASE("a training step of a small LSTM model allocates no more heap blocks t
   CHECK(c.max_blocks <= kLstmBlocksPerStep);
 }
 
-// The goal of issue 2: shape-error messages are built only on failure, the zero state and every
-// buffer live in the arena, and small loops never open an OpenMP region (libgomp allocates a team
-// for each, even with one thread).
+// What keeps a step allocation-free: shape-error messages are built only on failure, the zero
+// state and every buffer live in the arena, and small loops never open an OpenMP region (libgomp
+// allocates a team for each, even with one thread).
 TEST_CASE("a training step of a small LSTM model allocates no heap memory after warm-up", "[alloc]") {
-  if (!test::alloc_counting_available()) return;
+  if (!alloc_counter::alloc_counting_available()) return;
   StepCounts c = lstm_step_counts();
   SUHMO_REPORT_COUNTS("LSTM model", c);
   CHECK(c.max_blocks == 0);
 }
 
 TEST_CASE("a SUHMo trainer step allocates no more heap blocks than measured", "[alloc][models]") {
-  if (!test::alloc_counting_available()) {
+  if (!alloc_counter::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
   }
@@ -228,7 +228,7 @@ TEST_CASE("a SUHMo trainer step allocates no more heap blocks than measured", "[
 }
 
 TEST_CASE("a SUHMo trainer step allocates no heap memory after warm-up", "[alloc][models][!mayfail]") {
-  if (!test::alloc_counting_available()) return;
+  if (!alloc_counter::alloc_counting_available()) return;
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     StepCounts c = trainer_step_counts(variant);
     SUHMO_REPORT_COUNTS(models::to_string(variant) << " trainer", c);
@@ -238,22 +238,22 @@ TEST_CASE("a SUHMo trainer step allocates no heap memory after warm-up", "[alloc
 
 TEST_CASE("where a training step allocates (diagnostic)", "[.][alloc-trace]") {
   // Hidden: run explicitly. Prints the call stacks of one warm step of each model.
-  if (!test::alloc_counting_available()) return;
+  if (!alloc_counter::alloc_counting_available()) return;
   TinyLstmModel model;
   for (int i = 0; i < 3; ++i) model.step();
-  test::alloc_trace_begin();
+  alloc_counter::alloc_trace_begin();
   model.step();
-  std::size_t n = test::alloc_trace_end();
+  std::size_t n = alloc_counter::alloc_trace_end();
   std::printf("==== small LSTM model step: %zu allocations\n", n);
-  test::alloc_trace_print(stdout, 24);
+  alloc_counter::alloc_trace_print(stdout, 24);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     auto trainer = tiny_trainer(variant);
     for (int i = 0; i < 20; ++i) trainer->step();
-    test::alloc_trace_begin();
+    alloc_counter::alloc_trace_begin();
     trainer->step();
-    n = test::alloc_trace_end();
+    n = alloc_counter::alloc_trace_end();
     std::printf("\n==== SUHMo trainer step (%s): %zu allocations\n", models::to_string(variant), n);
-    test::alloc_trace_print(stdout, 24);
+    alloc_counter::alloc_trace_print(stdout, 24);
   }
   ad::tape().clear();
   SUCCEED();

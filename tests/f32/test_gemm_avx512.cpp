@@ -11,7 +11,7 @@
 
 #include "autograd/gemm.hpp"
 #include "autograd/gemm_avx512.hpp"
-#include "tests/f32/alloc_counter.hpp"
+#include "bench/alloc_counter.hpp"
 #include "tests/f32/gemm_test_util.hpp"
 
 using namespace suhmo;
@@ -110,7 +110,7 @@ TEST_CASE("kept AVX-512 panels give the products of the current weights, scope a
 }
 
 TEST_CASE("AVX-512 products allocate nothing once their buffers have grown", "[gemm][avx512][alloc]") {
-  if (!test::alloc_counting_available()) {
+  if (!alloc_counter::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
   }
@@ -127,9 +127,9 @@ TEST_CASE("AVX-512 products allocate nothing once their buffers have grown", "[g
     gemm(operand(x), operand(w, true), results[omp_get_thread_num()], false);  // nested, per thread
   };
   products();  // grows the buffers and makes the kept panels
-  const test::AllocCounts before = test::alloc_counts();
+  const alloc_counter::AllocCounts before = alloc_counter::alloc_counts();
   products();
-  const test::AllocCounts d = test::alloc_counts() - before;
+  const alloc_counter::AllocCounts d = alloc_counter::alloc_counts() - before;
   CHECK(d.blocks == 0);
   CHECK(d.bytes == 0);
 }

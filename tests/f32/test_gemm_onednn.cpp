@@ -12,7 +12,7 @@
 
 #include "autograd/gemm.hpp"
 #include "autograd/gemm_onednn.hpp"
-#include "tests/f32/alloc_counter.hpp"
+#include "bench/alloc_counter.hpp"
 #include "tests/f32/gemm_test_util.hpp"
 
 using namespace suhmo;
@@ -152,7 +152,7 @@ constexpr std::uint64_t kOnednnBlocksPerProduct = 8, kOnednnBytesPerProduct = 10
 
 TEST_CASE("a cached oneDNN product allocates only a few small blocks", "[gemm][onednn][alloc]") {
   GemmBackendScope onednn(GemmBackend::onednn);
-  if (!test::alloc_counting_available()) {
+  if (!alloc_counter::alloc_counting_available()) {
     WARN("allocation counting is not available in this build (sanitizer): skipped");
     return;
   }
@@ -167,9 +167,9 @@ TEST_CASE("a cached oneDNN product allocates only a few small blocks", "[gemm][o
       for (int use = 0; use < 4; ++use) gemm(operand(a), operand(w, true), c, true);
     };
     product();  // creates the primitives, the kept copy and the scratchpad
-    const test::AllocCounts before = test::alloc_counts();
+    const alloc_counter::AllocCounts before = alloc_counter::alloc_counts();
     product();
-    const test::AllocCounts d = test::alloc_counts() - before;
+    const alloc_counter::AllocCounts d = alloc_counter::alloc_counts() - before;
     CHECK(d.blocks <= 4 * kOnednnBlocksPerProduct + (kept ? kOnednnBlocksPerProduct : 0));  // + the re-layout
     CHECK(d.bytes <= 5 * kOnednnBytesPerProduct);
   }

@@ -1,4 +1,5 @@
-// Counts every heap allocation of the test program, on every thread.
+// Counts every heap allocation of the program that links alloc_counter.cpp (suhmo_bench and the
+// float32 tests; never the library or the CLI), on every thread.
 //
 // alloc_counter.cpp replaces all the replaceable global allocation functions (operator new and
 // new[], plain / nothrow / aligned / aligned+nothrow, and every matching delete) and, because
@@ -19,7 +20,7 @@
 #include <cstdint>
 #include <cstdio>
 
-namespace suhmo::test {
+namespace suhmo::alloc_counter {
 
 struct AllocCounts {
   std::uint64_t blocks = 0;  ///< heap blocks handed out (malloc family, including those behind new)
@@ -45,4 +46,4 @@ std::size_t alloc_trace_end();
 /// counter's own frames left out; then a summary by the innermost frame in the project's sources.
 void alloc_trace_print(std::FILE* out, int max_frames = 10);
 
-}  // namespace suhmo::test
+}  // namespace suhmo::alloc_counter
