@@ -15,6 +15,7 @@
 #include <string>
 
 #include "apps/command.hpp"
+#include "apps/run_dir.hpp"
 
 #ifdef SUHMO_HAVE_EXTRACT
 #include <unistd.h>
@@ -63,7 +64,6 @@ Args parse(const cxxopts::ParseResult& r) {
   Args a;
   require(r.count("video") + r.count("image") == 1, "give exactly one of --video FILE or --image FILE");
   require(r.count("out") == 1, "--out FILE.npy is required");
-  require(r.unmatched().empty(), "unexpected argument '" + (r.unmatched().empty() ? "" : r.unmatched()[0]) + "'");
   a.is_image = r.count("image") > 0;
   a.input = r[a.is_image ? "image" : "video"].as<std::string>();
   a.out = r["out"].as<std::string>();
@@ -112,7 +112,7 @@ void append(const Args& a, const suhmo::media::Extraction& ex) {
 int run_extract(int argc, char** argv) {
   cxxopts::Options options = make_options();
   options.allow_unrecognised_options();
-  const cxxopts::ParseResult r = options.parse(argc, argv);
+  const cxxopts::ParseResult r = suhmo::cli::parse_strict(options, argc, argv);
   if (r.count("help")) {
     std::printf("%s\n", options.help().c_str());
     return 0;

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "apps/command.hpp"
+#include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "media/gif.hpp"
 #include "media/image_io.hpp"
@@ -94,7 +95,6 @@ void parse_frames(const std::string& spec, Args& a) {
 
 Args parse(const cxxopts::ParseResult& r) {
   Args a;
-  require(r.unmatched().empty(), "unexpected argument '" + (r.unmatched().empty() ? "" : r.unmatched()[0]) + "'");
   require(r.count("input") == 1, "--input FILE.npy is required");
   require(r.count("out") == 1, "--out OUT is required (a folder, .png or .gif)");
   a.input = r["input"].as<std::string>();
@@ -179,7 +179,7 @@ void write_gif(const media::Renderer& r, const Args& a) {
 int run_render(int argc, char** argv) {
   cxxopts::Options options = make_options();
   options.allow_unrecognised_options();
-  const cxxopts::ParseResult parsed = options.parse(argc, argv);
+  const cxxopts::ParseResult parsed = suhmo::cli::parse_strict(options, argc, argv);
   if (parsed.count("help")) {
     std::printf("%s\n", options.help().c_str());
     return 0;

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "apps/command.hpp"
+#include "apps/run_dir.hpp"
 #include "data/synth.hpp"
 
 namespace {
@@ -22,13 +23,12 @@ int run_synth(int argc, char** argv) {
       ("test-clips", "clips in the test split (default 20% of --clips)", cxxopts::value<int>())
       ("force", "write into a non-empty output folder")
       ("h,help", "show this help");
-  const auto args = cli.parse(argc, argv);
+  const auto args = suhmo::cli::parse_strict(cli, argc, argv);
   if (args.count("help")) {
     std::cout << cli.help() << "\n";
     return 0;
   }
   if (!args.count("out")) throw suhmo::cli::UsageError("--out DIR is required");
-  if (!args.unmatched().empty()) throw suhmo::cli::UsageError("unexpected argument '" + args.unmatched()[0] + "'");
 
   suhmo::data::SynthOptions o;
   o.clips = args["clips"].as<int>();
