@@ -30,24 +30,34 @@ Real* sequence_gate_gradients(std::size_t size) {
   if (block.size() < size) block.resize(size);
   return block.data();
 }
-/// One step's backward, row by row: from the output gradient [dh' | dc'] (stride 2H), the gate
-/// activations and tanh(c'), writes the gate gradients [di df dg do] (B,4H) and, when the state
-/// needs a gradient, adds dc f to its c part (stride 2H). Formulas: lstm_cell's doc comment.
+/// The LSTM's gate backward for one row of one step (formulas: lstm_cell's doc comment), shared
+/// by the step ops and lstm_sequence. `a` holds the gate activations [i f g o], `dh` dh'. On entry
+/// `dc` holds the gradient reaching c' from outside the step; it becomes dc = dc' + dh' o
+/// (1 - tanh^2 c'). Writes the gate gradients [di df dg do] to `d`; `dc` may be d's d_o block,
+/// which is written last. When `dc_prev` is given, dc f is added to it.
+void gate_backward_row(Index H, const Real* a, const Real* tanh_c, const Real* c_prev, const Real* dh, Real* dc, Real* d,
+                       Real* dc_prev) {
+  ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tanh_c, H), cp(c_prev, H), dhv(dh, H);
+  Arr dcv(dc, H), di(d, H), df(d + H, H), dgg(d + 2 * H, H);
+  dcv += dhv * o * (Real(1) - tc * tc);
+  di = dcv * g * i * (Real(1) - i);
+  df = dcv * cp * f * (Real(1) - f);
+  dgg = dcv * i * (Real(1) - g * g);
+  if (dc_prev != nullptr) Arr(dc_prev, H) += dcv * f;
+  Arr(d + 3 * H, H) = dhv * tc * o * (Real(1) - o);
+}
+
+/// One step's backward: from the output gradient [dh' | dc'] (stride 2H), the gate activations
+/// and tanh(c'), writes the gate gradients (B,4H) and, when the state needs a gradient, adds
+/// dc f to its c part (stride 2H).
 void cell_backward(Index B, Index H, const Real* act, const Real* tanh_c, const Real* state, Real* state_grad,
                    const Real* out_grad, Real* dgates) {
   ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
-    const Real* a = act + b * 4 * H;
-    ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tanh_c + b * H, H);
-    ConstArr dh(out_grad + b * 2 * H, H), dc_out(out_grad + b * 2 * H + H, H), cp(state + b * 2 * H + H, H);
     Real* d = dgates + b * 4 * H;
-    Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
-    // dc = dc' + dh' o (1 - tanh^2 c'), kept in the d_o block until that block is written.
-    dout = dc_out + dh * o * (Real(1) - tc * tc);
-    di = dout * g * i * (Real(1) - i);
-    df = dout * cp * f * (Real(1) - f);
-    dgg = dout * i * (Real(1) - g * g);
-    if (state_grad != nullptr) Arr(state_grad + b * 2 * H + H, H) += dout * f;  // dc_prev += dc f
-    dout = dh * tc * o * (Real(1) - o);
+    Real* dc = d + 3 * H;  // dc is kept in the d_o block until that block is written
+    Arr(dc, H) = ConstArr(out_grad + b * 2 * H + H, H);
+    gate_backward_row(H, act + b * 4 * H, tanh_c + b * H, state + b * 2 * H + H, out_grad + b * 2 * H, dc, d,
+                      state_grad != nullptr ? state_grad + b * 2 * H + H : nullptr);
   });
 }
 
@@ -202,16 +212,8 @@ Var lstm_sequence(Var x, Var w_ih, Var bias, Var state, Var w_hh, Index steps) {
         Real* dgt = dgates + (t - t0) * B * 4 * H;
         ad::parallel_for(B, B * H >= kParallelElements, [&](Index b) {
           const Real* a = at + b * 4 * H;
-          ConstArr i(a, H), f(a + H, H), g(a + 2 * H, H), o(a + 3 * H, H), tc(tct + b * H, H), cp(cpt + b * H, H);
-          Arr dhb(dh + b * H, H), dcb(dc + b * H, H);
-          Real* d = dgt + b * 4 * H;
-          Arr di(d, H), df(d + H, H), dgg(d + 2 * H, H), dout(d + 3 * H, H);
-          dcb += dhb * o * (Real(1) - tc * tc);  // dc of this step's c
-          di = dcb * g * i * (Real(1) - i);
-          df = dcb * cp * f * (Real(1) - f);
-          dgg = dcb * i * (Real(1) - g * g);
-          dout = dhb * tc * o * (Real(1) - o);
-          dcb *= f;  // -> dc of the previous step's c
+          gate_backward_row(H, a, tct + b * H, cpt + b * H, dh + b * H, dc + b * H, dgt + b * 4 * H, nullptr);
+          Arr(dc + b * H, H) *= ConstArr(a + H, H);  // -> dc of the previous step's c: dc f
         });
         // dh of the previous step: dgates_t W_hh (its h fed only this step's gates).
         if (t > 0 || state.requires_grad())
