@@ -7,6 +7,7 @@
 // computed by sequence_features() with one definition for real and generated data.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include "losses/scores.hpp"
@@ -28,29 +29,61 @@ struct Window {
 /// Windows over a sequence of `length` frames for one D evaluation.
 std::vector<Window> draw_windows(const ModelConfig& config, int length, nn::Rng& rng);
 
+/// A marginal or joint sequence D: scores windows of a feature sequence. One implementation per
+/// Variant (LstmSequenceDiscriminator, TransformerSequenceDiscriminator).
 class SequenceDiscriminator : public nn::Module {
  public:
-  SequenceDiscriminator(ad::ParamStore& store, const std::string& name, const ModelConfig& config, bool joint, nn::Rng& rng);
+  virtual ~SequenceDiscriminator() = default;
   /// Scores of one window: (B,1) for a marginal D, (B/2,1) for a joint D.
   Var score(const std::vector<Var>& features, const Window& window);
 
- private:
-  Var score_rnn(Var time_major, Index steps, Index batch);
-  Var score_transformer(Var time_major, Index steps, Index batch);
+ protected:
+  SequenceDiscriminator(ad::ParamStore& store, const std::string& name, bool joint) : Module(store, name), joint_(joint) {}
+  /// Scores a window given time-major, (steps*batch, 408) with row t*batch + b.
+  virtual Var score_time_major(Var time_major, Index steps, Index batch) = 0;
 
-  ModelConfig config_;
-  bool joint_;
-  // RNN variant
-  std::unique_ptr<nn::LSTM> lstm_;
-  // Transformer variant
-  std::unique_ptr<nn::Linear> embed_;
-  std::unique_ptr<nn::Attention> attention_;
-  std::unique_ptr<nn::LayerNorm> ln_att_, ln_ff_;
-  std::unique_ptr<nn::MLP> ff_;
-  ad::Parameter class_token_;
-  // Both
-  std::unique_ptr<nn::MLP> head_;
+  const bool joint_;
 };
+
+/// An LSTM over the window, then an MLP head on the last hidden state (a joint D pools the
+/// pair's encodings first).
+class LstmSequenceDiscriminator final : public SequenceDiscriminator {
+ public:
+  LstmSequenceDiscriminator(ad::ParamStore& store, const std::string& name, const ModelConfig& config, bool joint, nn::Rng& rng);
+
+ private:
+  Var score_time_major(Var time_major, Index steps, Index batch) override;
+
+  nn::LSTM lstm_;
+  nn::MLP head_;
+};
+
+/// A class token and one self-attention block over the window, an MLP head on the token (a
+/// joint D pools the pair after self-attention).
+class TransformerSequenceDiscriminator final : public SequenceDiscriminator {
+ public:
+  TransformerSequenceDiscriminator(ad::ParamStore& store, const std::string& name, const ModelConfig& config, bool joint,
+                                   nn::Rng& rng);
+
+ private:
+  Var score_time_major(Var time_major, Index steps, Index batch) override;
+  ad::Parameter new_class_token(Index width, nn::Rng& rng);
+
+  // Declared in the order the parameters are created (and the rng consumed): checkpoints
+  // store parameters in that order.
+  Index embed_dim_;
+  bool positional_encoding_;
+  nn::Linear embed_;
+  nn::Attention attention_;
+  nn::LayerNorm ln_att_, ln_ff_;
+  nn::MLP ff_;
+  ad::Parameter class_token_;
+  nn::MLP head_;
+};
+
+/// The sequence D of `config.discriminator_variant()`.
+std::unique_ptr<SequenceDiscriminator> make_sequence_discriminator(ad::ParamStore& store, const std::string& name,
+                                                                   const ModelConfig& config, bool joint, nn::Rng& rng);
 
 using losses::Scores;
 
@@ -69,7 +102,7 @@ class Discriminators {
   Mat input_scale_;  // (1,408): 1 for positions, the velocity and acceleration scales after
   ad::ParamStore store_;
   nn::MLP frame_;
-  SequenceDiscriminator marginal_, joint_;
+  std::unique_ptr<SequenceDiscriminator> marginal_, joint_;
 };
 
 }  // namespace models
