@@ -125,13 +125,13 @@ StepCounts measure(Step&& step, int warmup, int measured) {
 }
 
 // Measured per warm step (float32, g++ 12, Eigen 3.4, -march=native; the maximum over OMP_NUM_THREADS
-// 1 and 2) with the engine and models as of this test's commit. The bounds keep regressions out;
+// 1 and 2). The bounds keep regressions out.
 // The plain LSTM step allocates nothing (asserted below); the SUHMo trainer
 // still allocates (per-step std::vector<Var> lists in models/ and the data pipeline), so its
 // [!mayfail] case states the goal and this bound keeps it from growing.
 // To see where the blocks come from: suhmo_tests_f32 "[alloc-trace]" -s
 constexpr std::uint64_t kLstmBlocksPerStep = 0;       // 1 and 2 threads
-constexpr std::uint64_t kTrainerBlocksPerStep = 600;  // RNN variant; measured 305..334 (1 thread)
+constexpr std::uint64_t kTrainerBlocksPerStep = 600;  // RNN variant; measured 248..262 (1 and 2 threads)
 
 }  // namespace
 
