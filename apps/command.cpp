@@ -28,8 +28,7 @@ const Command* find_command(const char* name) {
   return nullptr;
 }
 
-int run_command(const Command& command, int argc, char** argv) {
-  const char* prog = argv[0];
+int run_command(const Command& command, const char* prog, int argc, char** argv) {
   try {
     return command.run(argc, argv);
   } catch (const UsageError& e) {

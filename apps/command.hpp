@@ -27,9 +27,9 @@ bool register_command(const Command& c);
 const std::vector<Command>& commands();
 /// The registered command called `name`, or nullptr.
 const Command* find_command(const char* name);
-/// Runs `command` (argv[0] names it in messages) and turns its exceptions into the exit code
-/// and message described above.
-int run_command(const Command& command, int argc, char** argv);
+/// Runs `command` and turns its exceptions into the exit code and the message described above,
+/// "<prog>: error: <message>".
+int run_command(const Command& command, const char* prog, int argc, char** argv);
 
 }  // namespace suhmo::cli
 

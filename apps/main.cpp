@@ -35,5 +35,5 @@ int main(int argc, char** argv) {
   std::string prog = std::string("suhmo ") + cmd->name;
   std::vector<char*> args(argv + 1, argv + argc);
   args[0] = prog.data();
-  return run_command(*cmd, static_cast<int>(args.size()), args.data());
+  return run_command(*cmd, prog.c_str(), static_cast<int>(args.size()), args.data());
 }

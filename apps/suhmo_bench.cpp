@@ -11,5 +11,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "suhmo_bench: the bench command is not linked in\n");
     return 1;
   }
-  return suhmo::cli::run_command(*bench, argc, argv);
+  return suhmo::cli::run_command(*bench, "suhmo_bench", argc, argv);
 }
