@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "apps/run_dir.hpp"
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 #include "data/dataset.hpp"
 #include "data/npy.hpp"
 #include "metrics/evaluation.hpp"
@@ -202,7 +202,7 @@ int run_eval(int argc, char** argv) {
                 metrics::format_anchors(r.anchors).c_str(), metrics::format_anchor_ratios(r.anchors).c_str());
   std::printf("generation %.1fs, metrics %.1fs\n", r.generation_seconds, r.metric_seconds);
   if (!json_path.empty()) {
-    data::write_file_atomic(json_path, metrics::to_json(r, o, source));
+    io::write_file_atomic(json_path, metrics::to_json(r, o, source));
     std::printf("wrote %s\n", json_path.c_str());
   }
   return 0;

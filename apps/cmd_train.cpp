@@ -18,7 +18,7 @@
 
 #include "apps/run_dir.hpp"
 #include "apps/settings_cli.hpp"
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 #include "data/dataset.hpp"
 #include "data/synth.hpp"
 #include "models/trainer.hpp"
@@ -150,7 +150,7 @@ void truncate_csv(const std::string& path, std::int64_t iteration) {
     if (std::atoll(line.c_str()) <= iteration) kept << line << "\n";
   }
   if (header) kept << kCsvHeader;
-  data::write_file_atomic(path, kept.str());
+  io::write_file_atomic(path, kept.str());
 }
 
 /// The log must be on disk before a checkpoint that claims its rows: a failed write (disk full)
@@ -280,7 +280,7 @@ std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
     std::printf("resuming %s at iteration %lld of %lld\n", run.dir.c_str(), static_cast<long long>(trainer->iteration()),
                 static_cast<long long>(run.train.iters));
   } else {
-    data::write_file_atomic(losses_path(run.dir), kCsvHeader);
+    io::write_file_atomic(losses_path(run.dir), kCsvHeader);
     save(run.dir, *trainer);
   }
   const ModelConfig& m = run.model;

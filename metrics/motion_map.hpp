@@ -2,7 +2,7 @@
 // frames is rasterised and summed into one gray image, weighted towards the last frame, so that
 // pixel intensity encodes time and a static sequence gives a sharp map, a moving one a smeared map.
 //
-// Rasterisation is the shared metrics rasteriser, media::motion_map (binary single-pixel dots as in
+// Rasterisation is the shared rasteriser (raster/raster.hpp), media::motion_map (binary single-pixel dots as in
 // the reference `fast_seq2img`, one gray channel here). Dots are drawn at `raster_resolution` and
 // the map is then box-summed down to `resolution`, which makes it vary almost continuously with
 // sub-pixel motion instead of jumping whole pixels, and keeps the feature small (32² = 1024).
@@ -22,7 +22,7 @@
 #include <vector>
 
 #include "data/landmarks.hpp"
-#include "media/raster.hpp"
+#include "raster/raster.hpp"
 
 namespace suhmo::metrics {
 

@@ -26,11 +26,6 @@ declare -A allowed=(
   [fuzz]="io autograd nn losses models data raster media metrics"
   [examples]="io autograd nn losses models data raster media metrics"
 )
-# Edges that are known and scheduled to go: "file -> header". Each is reported, none fails.
-pending=(
-  # metrics' rewrite switches this include to raster/raster.hpp; media/raster.hpp only forwards.
-  "metrics/motion_map.hpp -> media/raster.hpp"
-)
 
 status=0
 edges=$(mktemp)
@@ -43,10 +38,6 @@ while IFS=: read -r file _ line; do
   [[ "$to" == "$from" ]] && continue
   echo "$from $to" >> "$edges"
   if [[ " ${allowed[$from]} " != *" $to "* ]]; then
-    if [[ " ${pending[*]} " == *" $file -> $header "* ]]; then
-      echo "check_layers: pending: $file includes $header"
-      continue
-    fi
     echo "check_layers: $file includes $header, but $from/ may not depend on $to/" >&2
     status=1
   fi
