@@ -114,6 +114,9 @@ file(GLOB SUHMO_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 list(REMOVE_ITEM SUHMO_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/suhmo_bench.cpp)  # suhmo_bench's main (bench/)
 add_executable(suhmo ${SUHMO_APP_SOURCES})
 target_link_libraries(suhmo PRIVATE suhmo_f32_objects cxxopts::cxxopts suhmo_build_flags)
+# The last place `suhmo train`/`eval` look for the bundled dataset (apps/run_dir.hpp), for a
+# binary copied out of its build tree.
+target_compile_definitions(suhmo PRIVATE SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(TARGET suhmo_extract)
   target_link_libraries(suhmo PRIVATE suhmo_extract)
 endif()
@@ -143,6 +146,8 @@ include(CMakePackageConfigHelpers)
 install(TARGETS suhmo_common suhmo_f32 suhmo_f64 ${SUHMO_DNNL_TARGET} EXPORT suhmoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS suhmo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Found by an installed bin/suhmo as ../share/suhmo/datasets/landmarks (apps/run_dir.hpp).
+install(DIRECTORY datasets/landmarks DESTINATION share/suhmo/datasets)
 foreach(dir io autograd nn models losses data raster metrics media)
   install(DIRECTORY ${dir}/ DESTINATION include/suhmo/${dir} FILES_MATCHING PATTERN "*.hpp")
 endforeach()

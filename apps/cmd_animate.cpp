@@ -57,6 +57,7 @@ int run_animate(int argc, char** argv) {
   opts.add_options()
     ("image", "the photo (PNG, JPEG, ...)", cxxopts::value<std::string>())
     ("model", "run directory (or checkpoint file) of a trained model", cxxopts::value<std::string>())
+    ("checkpoint", suhmo::cli::kCheckpointHelp, cxxopts::value<std::string>())
     ("frames", "frames to generate after the photo's own pose", cxxopts::value<int>()->default_value("100"))
     ("samples", "independent motions, side by side in the GIF", cxxopts::value<int>()->default_value("1"))
     ("seed", "random seed (partner transforms)", cxxopts::value<unsigned long long>()->default_value("1"))
@@ -93,9 +94,9 @@ int run_animate(int argc, char** argv) {
   suhmo::cli::set_threads(a["threads"].as<int>());
 
   // Cheap checks first: the run directory, then the photo, before loading the dlib model (~1 s).
-  std::error_code ec;
-  if (!fs::exists(model, ec)) throw std::runtime_error("--model " + model + ": no such run directory or checkpoint");
-  suhmo::models::LoadedGenerator g = suhmo::models::load_generator(model);
+  const suhmo::cli::ResolvedCheckpoint chosen =
+      suhmo::cli::resolve_checkpoint(model, a.count("checkpoint") ? a["checkpoint"].as<std::string>() : "");
+  suhmo::models::LoadedGenerator g = suhmo::models::load_generator(chosen.file);
   const media::Image photo = media::read_image(image);
 
   media::ExtractOptions xo;

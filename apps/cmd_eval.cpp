@@ -79,7 +79,10 @@ int run_eval(int argc, char** argv) {
   opts.add_options()
     ("model", "run directory (or checkpoint file) of a trained model", cxxopts::value<std::string>())
     ("generated", "score these sequences instead: .npy [samples, frames, 68, 2], frame 0 = reference, pixels", cxxopts::value<std::string>())
-    ("data", "dataset folder with a manifest (train split fits the metrics, --split is scored against)", cxxopts::value<std::string>())
+    ("checkpoint", kCheckpointHelp, cxxopts::value<std::string>())
+    ("data", "dataset folder with a manifest (train split fits the metrics, --split is scored against); default: the run's own "
+             "dataset (a --model run directory trained on a folder), else the bundled real data, here " + describe_default_data(),
+     cxxopts::value<std::string>())
     ("split", "real split to compare with", cxxopts::value<std::string>()->default_value("test"))
     ("train-split", "split the metric suite (PCA bases) is fitted on", cxxopts::value<std::string>()->default_value("train"))
     ("frames", "generated horizons, comma-separated, each >= 40 (default 40,80; --generated: frames in the file - 1)", cxxopts::value<std::string>())
@@ -101,8 +104,19 @@ int run_eval(int argc, char** argv) {
   }
   const bool from_model = a.count("model") > 0, from_file = a.count("generated") > 0;
   if (from_model == from_file) throw UsageError("give exactly one of --model RUNDIR or --generated FILE.npy");
-  if (!a.count("data")) throw UsageError("--data DIR is required (its train split fits the metrics)");
-  const std::string data_dir = a["data"].as<std::string>();
+  if (a.count("checkpoint") && !from_model) throw UsageError("--checkpoint selects a checkpoint of --model; it does not apply to --generated");
+  std::string data_dir, data_origin = "--data";
+  if (a.count("data")) {
+    data_dir = a["data"].as<std::string>();
+    if (data_dir == kSyntheticData)
+      throw UsageError("--data synthetic: eval needs a dataset folder; the synthetic data of a run is RUNDIR/synth-data");
+  } else if (from_model && !run_data_dir(a["model"].as<std::string>()).empty()) {
+    data_dir = run_data_dir(a["model"].as<std::string>());
+    data_origin = "the run's dataset";
+  } else {
+    const DataLocation d = default_data();
+    data_dir = d.path, data_origin = d.origin;
+  }
   if (!fs::is_directory(data_dir)) throw UsageError("--data " + data_dir + " is not a directory");
   if (!fs::exists(data_dir + "/manifest.csv"))
     throw UsageError("--data " + data_dir + " has no manifest.csv: train and test splits are needed");
@@ -146,6 +160,7 @@ int run_eval(int argc, char** argv) {
   source.data = data_dir, source.split = split, source.train_split = train_split;
   std::vector<TrackMatrix> generated;
   models::LoadedGenerator g;
+  ResolvedCheckpoint chosen;
   if (from_file) {
     source.kind = "generated";
     source.path = a["generated"].as<std::string>();
@@ -161,10 +176,10 @@ int run_eval(int argc, char** argv) {
     validate_options();
     source.kind = "model";
     source.path = a["model"].as<std::string>();
-    g = models::load_generator(source.path);
+    chosen = resolve_checkpoint(source.path, a.count("checkpoint") ? a["checkpoint"].as<std::string>() : "");
+    g = models::load_generator(chosen.file);
     source.model_config = g.config.to_text();
-    const std::string file = fs::is_directory(source.path) ? checkpoint_path(source.path) : source.path;
-    nn::Checkpoint c = nn::load_checkpoint(file);
+    nn::Checkpoint c = nn::load_checkpoint(chosen.file);
     auto it = c.extra.find("iteration");
     if (it != c.extra.end()) source.iteration = std::atoll(it->second.c_str());
   }
@@ -192,7 +207,10 @@ int run_eval(int argc, char** argv) {
   std::printf("suhmo eval: %s %s vs %s [%s] (metric suite fitted on [%s] in %.1fs)\n"
               "landmark-space metrics: FLD ~ FID, FMD_tau ~ FVD_tau, t-FMD_40 ~ t-FID_40 (analogues, not comparable with the paper's numbers)\n",
               source.kind.c_str(), source.path.c_str(), data_dir.c_str(), split.c_str(), train_split.c_str(), fit_seconds);
-  if (source.iteration >= 0) std::printf("model: %s, %lld iterations\n", models::to_string(g.config.variant), source.iteration);
+  std::printf("data: %s (%s)\n", data_dir.c_str(), data_origin.c_str());
+  if (source.iteration >= 0)
+    std::printf("model: %s, %lld iterations, checkpoint %s: %s\n", models::to_string(g.config.variant), source.iteration,
+                chosen.description.c_str(), chosen.file.c_str());
   std::printf("%ld references (%ld test windows), %d sample(s) each, last %d frames scored\n", r.references, r.test_windows,
               o.samples, metrics::kScoredFrames);
   std::printf("%s", metrics::format_eval(r).c_str());

@@ -36,6 +36,7 @@ int run_generate(int argc, char** argv) {
   // clang-format off
   opts.add_options()
     ("model", "run directory (or checkpoint file) of a trained model", cxxopts::value<std::string>())
+    ("checkpoint", kCheckpointHelp, cxxopts::value<std::string>())
     ("reference", ".npy pose [68,2] or track [T,68,2]/[T,136], pixel coordinates", cxxopts::value<std::string>())
     ("frame", "frame of a reference track to start from", cxxopts::value<long long>()->default_value("0"))
     ("partner", "the second member of the pair (default: a flipped/rescaled/translated copy of the reference)", cxxopts::value<std::string>())
@@ -75,7 +76,9 @@ int run_generate(int argc, char** argv) {
   Eigen::RowVectorXd reference = read_pose(a["reference"].as<std::string>(), a["frame"].as<long long>(), "--reference");
   Eigen::RowVectorXd partner;
   if (a.count("partner")) partner = read_pose(a["partner"].as<std::string>(), 0, "--partner");
-  models::LoadedGenerator g = models::load_generator(a["model"].as<std::string>());
+  const ResolvedCheckpoint chosen =
+      resolve_checkpoint(a["model"].as<std::string>(), a.count("checkpoint") ? a["checkpoint"].as<std::string>() : "");
+  models::LoadedGenerator g = models::load_generator(chosen.file);
 
   models::AnimatorOptions o;
   o.samples = samples;
@@ -116,7 +119,8 @@ int run_generate(int argc, char** argv) {
   for (int i = 0; i < samples; ++i)
     for (int j = i + 1; j < samples; ++j, ++pairs)
       spread += (seqs[i] - seqs[j]).rowwise().norm().mean() / std::sqrt(68.0) / iod0;
-  std::printf("wrote %s: %d samples x %d frames (%s model)\n", out.c_str(), samples, frames + 1, models::to_string(g.config.variant));
+  std::printf("wrote %s: %d samples x %d frames (%s model, checkpoint %s: %s)\n", out.c_str(), samples, frames + 1,
+              models::to_string(g.config.variant), chosen.description.c_str(), chosen.file.c_str());
   if (!gif.empty()) std::printf("wrote %s\n", gif.c_str());
   std::printf("  inter-ocular distance / reference: %.2f .. %.2f\n", iod_min, iod_max);
   std::printf("  mean landmark speed: %.4f IOD per frame\n", speed);

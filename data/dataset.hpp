@@ -1,7 +1,7 @@
 // Loading a landmark dataset folder into memory as clean, NaN-free tracks.
 //
 // A dataset is a folder of .npy tracks, float32/float64, shape [T,68,2] or [T,136], with an
-// optional manifest.csv (see manifest.hpp and ../shared/data/README.md). Missing detections
+// optional manifest.csv (see manifest.hpp and datasets/landmarks/README.md). Missing detections
 // are NaN frames (a frame counts as missing if any coordinate is NaN). They are repaired the way
 // the shared data was prepared: short interior gaps are interpolated, long ones split the track,
 // and NaN frames at either end are trimmed. Inf is never a tracker output, so it is an error.

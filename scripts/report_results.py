@@ -97,9 +97,10 @@ P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo tr
   f"velocity moment matching 3, mean reversion 0.01, LSTM sequence discriminators, a snapshot every 1000 iterations; "
   f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {wall_total} min{sittings}.")
 if settings.get("select", "0") == "1":
-    P("- Model selection: each run is scored with the snapshot that best keeps a face and moves like the data on 6 "
-      "TRAIN references (`scripts/select_snapshot.py`: IOD within 0.7-1.4x, speed within 0.5-2x; the test split is not "
-      "looked at). Runs without snapshots (and all runs in quick mode) are scored with their last checkpoint.")
+    P("- Model selection: each run is scored with the snapshot `suhmo train` selected on its validation split (whole "
+      "train identities held out, `--validation-share`; every snapshot's scores in RUN/validation.csv; the rule is in "
+      "docs/training.md; the test split is not looked at). Runs without snapshots (and all runs in quick mode) are scored "
+      "with their last checkpoint.")
 P(f"- Evaluation: `suhmo eval {settings.get('eval_flags')}`: one reference frame per real test window (81 frames at "
   "stride 20), a transformed copy of the reference as partner, metrics over the last 40 generated frames against the "
   "real frames at the same positions of the same windows (as many real as generated 40-frame sequences), diversity "
@@ -115,7 +116,7 @@ P("")
 
 # Iterations reached in the budget
 P("Training iterations reached within the budget, and the iteration of the checkpoint scored (the snapshot selected "
-  "on train references, or the last checkpoint), mean over seeds:")
+  "on the validation split, or the last checkpoint), mean over seeds:")
 P("")
 P("| configuration | `suhmo train` flags | seeds | iterations trained | iteration scored |")
 P("|---|---|---|---|---|")

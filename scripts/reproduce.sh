@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Reproduction of the paper's Tables 1-3 (Airale et al. 2024) in landmark space, on the shared
-# real landmark data: trains every configuration on the train split under a fixed time budget
+# Reproduction of the paper's Tables 1-3 (Airale et al. 2024) in landmark space, on the real
+# landmark data bundled in datasets/landmarks: trains every configuration on the train split under a fixed time budget
 # per run, over several seeds, evaluates each with `suhmo eval` on the test split at 40 and 80
 # frames, and writes docs/results.md from the JSON files.
 #
@@ -14,8 +14,8 @@
 #                   even tell static from real motion): about 5 minutes. The numbers are a smoke
 #                   test of the pipeline, not a reproduction.
 #   --report-only   rewrite docs/results.md from the JSON files already in --runs.
-#   --no-select     score every run's last checkpoint (default: the snapshot selected on train
-#                   references by scripts/select_snapshot.py, when the run kept snapshots)
+#   --no-select     score every run's last checkpoint (default: the snapshot `suhmo train`
+#                   selected on its validation split, RUN/best, when the run kept snapshots)
 #   --fresh         delete --runs first (otherwise finished runs, i.e. those with an eval JSON,
 #                   are kept and the rest are retrained from scratch).
 #
@@ -32,7 +32,7 @@ SEEDS=""
 JOBS=""
 RUNS=""
 BIN="${SUHMO_BIN:-$REPO/build/suhmo}"
-DATA="../shared/data/landmarks"
+DATA="$REPO/datasets/landmarks"
 REPORT_ONLY=0
 FRESH=0
 SELECT=1
@@ -96,25 +96,18 @@ run_one() {  # name flags seed
       --time-budget "$BUDGET" > "$dir/train.log" 2>&1; then
     echo "[$name seed $seed] training FAILED (see $dir/train.log)"; tail -3 "$dir/train.log"; return 0
   fi
-  # GAN quality swings between checkpoints: the model scored is the run's snapshot (cpu preset:
-  # every 1000 iterations) that best keeps a face and moves like the data on TRAIN references
-  # (scripts/select_snapshot.py; the test split is never looked at), or the last checkpoint
-  # when the run has no snapshots (quick mode) or --no-select is given.
+  # GAN quality swings between checkpoints: the model scored is the snapshot (cpu preset: every
+  # 1000 iterations) that `suhmo train` selected on its validation split, identities held out of
+  # the train split (the test split is never looked at), or the last checkpoint when the run has
+  # no selection (quick mode) or --no-select is given.
   grep -o 'time budget reached at iteration [0-9]*\|done: [0-9]* iterations' "$dir/train.log" | head -1 | grep -o '[0-9][0-9]*' \
     | head -1 > "$dir/reached.txt" || rm -f "$dir/reached.txt"
-  local model="$dir"
-  if [[ $SELECT -eq 1 && -d "$dir/snapshots" ]]; then
-    if /usr/bin/python3 "$REPO/scripts/select_snapshot.py" "$dir" --data "$DATA" --binary "$BIN" --copy-to "$dir/selected" \
-        > "$dir/select.log" 2>&1; then
-      model="$dir/selected"
-    else
-      echo "[$name seed $seed] snapshot selection failed (see $dir/select.log); scoring the last checkpoint"
-    fi
-  fi
+  local which=(--checkpoint last)
+  if [[ $SELECT -eq 1 && -f "$dir/best/checkpoint.bin" ]]; then which=(--checkpoint best); fi
   local anchors=()
   # Anchors depend only on the data and the seed: the quick mode computes them once.
   if [[ $QUICK -eq 1 && ! ( "$name" == rnn && "$seed" == 1 ) ]]; then anchors=(--no-anchors); fi
-  if ! "$BIN" eval --model "$model" --data "$DATA" --split test "${EVAL_FLAGS[@]}" "${anchors[@]}" --seed "$seed" \
+  if ! "$BIN" eval --model "$dir" "${which[@]}" --data "$DATA" --split test "${EVAL_FLAGS[@]}" "${anchors[@]}" --seed "$seed" \
       --threads 1 --json "$dir/eval.json.tmp" > "$dir/eval.log" 2>&1; then
     echo "[$name seed $seed] evaluation FAILED (see $dir/eval.log)"; tail -3 "$dir/eval.log"; return 0
   fi

@@ -8,6 +8,7 @@ add_executable(suhmo_tests ${SUHMO_TEST_SOURCES})
 target_link_libraries(suhmo_tests PRIVATE suhmo_f64_objects Catch2::Catch2WithMain suhmo_build_flags)
 target_compile_definitions(suhmo_tests PRIVATE
   SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SUHMO_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+  SUHMO_LANDMARKS="${PROJECT_SOURCE_DIR}/datasets/landmarks"
   SUHMO_BINARY="$<TARGET_FILE:suhmo>")
 if(TARGET suhmo_extract)
   target_link_libraries(suhmo_tests PRIVATE suhmo_extract)
@@ -21,6 +22,7 @@ add_executable(suhmo_tests_f32 ${SUHMO_TEST_F32_SOURCES} ${PROJECT_SOURCE_DIR}/b
 target_link_libraries(suhmo_tests_f32 PRIVATE suhmo_f32_objects Catch2::Catch2WithMain suhmo_build_flags)
 target_compile_definitions(suhmo_tests_f32 PRIVATE
   SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SUHMO_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+  SUHMO_LANDMARKS="${PROJECT_SOURCE_DIR}/datasets/landmarks"
   SUHMO_BINARY="$<TARGET_FILE:suhmo>")
 add_dependencies(suhmo_tests_f32 suhmo)
 endif()

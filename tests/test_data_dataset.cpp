@@ -175,13 +175,8 @@ TEST_CASE("dataset: NaN-only and Inf tracks are errors naming the file", "[data]
   CHECK_THAT(error_of([&] { load_dataset(dir.string()); }), Contains("inf.npy") && Contains("frame 3"));
 }
 
-TEST_CASE("dataset: the shared real landmarks load (train split)", "[data]") {
-  const std::string dir = std::string(SUHMO_SHARED_DATA) + "/landmarks";
-  if (!fs::exists(dir + "/manifest.csv")) {
-    WARN("shared data not found at " << dir << "; skipped");
-    SUCCEED();
-    return;
-  }
+TEST_CASE("dataset: the bundled real landmarks load (train split)", "[data]") {
+  const std::string dir = SUHMO_LANDMARKS;
   const auto train = load_dataset(dir, "train");
   CHECK(train.size() == 28);
   long frames = 0;

@@ -295,7 +295,7 @@ TEST_CASE("eval: bad flags and inputs exit non-zero", "[eval][slow]") {
   const std::vector<Case> cases = {
       {"eval" + d, 2},                                                  // neither --model nor --generated
       {"eval" + m + g + d, 2},                                          // both
-      {"eval" + g, 2},                                                  // no --data
+      {"eval" + g + " --data synthetic", 2},                            // not a folder: eval needs real splits
       {"eval" + g + " --data " + (dir / "nope").string(), 2},           // missing data dir
       {"eval" + m + d + " --frames 30", 2},                             // horizon < 40
       {"eval" + m + d + " --frames 40,x", 2},                           // not a number
