@@ -1,0 +1,194 @@
+// The run's data and its snapshot selection, end to end through the CLI: where the default
+// dataset is found, the validation split's errors, validation.csv and RUNDIR/best, the shared
+// --checkpoint resolver of generate/eval/animate, and that scoring leaves training untouched.
+// Tiny runs (hidden 16, batch 4) on the 4-clip synthetic dataset of test_reliability_util.hpp.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <algorithm>
+#include <cstdlib>
+
+#include "test_reliability_util.hpp"
+
+using namespace reliability;
+
+namespace {
+
+bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+
+void expect_error(const std::vector<std::string>& args, int code, const std::vector<std::string>& words) {
+  const Result r = exec_suhmo(args);
+  std::string joined;
+  for (const std::string& a : args) joined += a + " ";
+  INFO("suhmo " << joined << "\nstderr: " << r.err);
+  CHECK(r.code == code);
+  for (const std::string& w : words) CHECK(contains(r.err, w));
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);  // one line
+}
+
+std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& extra) {
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
+}
+
+struct ScopedEnv {
+  std::string name;
+  ScopedEnv(const std::string& n, const std::string& value) : name(n) { ::setenv(n.c_str(), value.c_str(), 1); }
+  ~ScopedEnv() { ::unsetenv(name.c_str()); }
+};
+
+std::string reference_track() {
+  for (const auto& e : fs::directory_iterator(fs::path(tiny_data()) / "test")) return e.path().string();
+  return "";
+}
+
+/// stdout of a shell command.
+std::string output_of(const std::string& command) {
+  std::string out;
+  FILE* p = ::popen(command.c_str(), "r");
+  REQUIRE(p != nullptr);
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  ::pclose(p);
+  return out;
+}
+
+/// A tiny run with snapshots at 2 and 4, trained once per test process.
+const fs::path& selected_run() {
+  static const fs::path run = [] {
+    const fs::path r = temp_dir("selected") / "run";
+    exec_ok(with(train_args(r, 4, 2), {"--keep-every", "2"}));
+    return r;
+  }();
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("data: train and eval find the bundled dataset, SUHMO_DATA overrides, --help says which", "[reliability][data]") {
+  CHECK(contains(exec_ok({"train", "--help"}).out, "datasets/landmarks"));
+  CHECK(contains(exec_ok({"eval", "--help"}).out, "datasets/landmarks"));
+  {
+    const ScopedEnv env("SUHMO_DATA", tiny_data());
+    CHECK(contains(exec_ok({"train", "--help"}).out, tiny_data() + " (SUHMO_DATA)"));
+  }
+  {
+    const ScopedEnv env("SUHMO_DATA", "/nonexistent/suhmo-data");
+    const fs::path run = temp_dir("env") / "run";
+    expect_error({"train", "--out", run.string(), "--iters", "1"}, 1, {"SUHMO_DATA", "/nonexistent/suhmo-data"});
+    CHECK_FALSE(fs::exists(run / "checkpoint.bin"));
+  }
+  // A binary with a datasets/landmarks folder next to its own folder (a copy of the tree, an
+  // install) uses that one, whatever the working directory.
+  const fs::path tree = temp_dir("tree");
+  fs::create_directories(tree / "build");
+  fs::copy_file(SUHMO_BINARY, tree / "build" / "suhmo");
+  fs::create_directories(tree / "datasets");
+  fs::copy(tiny_data(), tree / "datasets" / "landmarks", fs::copy_options::recursive);
+  const std::string help = output_of("cd / && " + (tree / "build" / "suhmo").string() + " train --help");
+  CHECK(contains(help, (tree / "datasets" / "landmarks").string() + " (bundled, next to"));
+}
+
+TEST_CASE("data: the run records its dataset; --resume continues on it and refuses another", "[reliability][data]") {
+  const fs::path dir = temp_dir("resume_data");
+  const fs::path other = dir / "other";
+  fs::copy(tiny_data(), other, fs::copy_options::recursive);
+  const fs::path run = dir / "run";
+  exec_ok(train_args(run, 2));
+  // No --data on resume: the recorded folder, not the default one.
+  Result r = exec_ok({"train", "--resume", "--out", run.string(), "--iters", "3", "--threads", "1"});
+  CHECK(contains(r.out, tiny_data()));
+  exec_ok(resume_args(run, 4));  // the same folder named again
+  expect_error({"train", "--resume", "--data", other.string(), "--out", run.string(), "--iters", "5"}, 2,
+               {"--data " + other.string(), "differs", tiny_data()});
+  expect_error({"train", "--resume", "--data", "synthetic", "--out", run.string(), "--iters", "5"}, 2, {"--data synthetic", "differs"});
+  expect_error({"train", "--resume", "--out", run.string(), "--iters", "5", "--validation-share", "0.5"}, 2, {"--validation-share"});
+
+  // The folder's content changed under a run: refused, naming the folder.
+  const fs::path run2 = dir / "run2";
+  exec_ok(with(train_args(run2, 1), {"--data", other.string()}));
+  std::vector<fs::path> tracks;
+  for (const auto& e : fs::directory_iterator(other / "train")) tracks.push_back(e.path());
+  std::sort(tracks.begin(), tracks.end());
+  REQUIRE(tracks.size() >= 2);
+  fs::copy_file(tracks[0], tracks[1], fs::copy_options::overwrite_existing);
+  expect_error({"train", "--resume", "--out", run2.string(), "--iters", "2"}, 1, {other.string(), "has changed"});
+}
+
+TEST_CASE("validation split: bad shares and data without identities are refused before any output", "[reliability][data]") {
+  const fs::path dir = temp_dir("split_errors");
+  expect_error(with(train_args(dir / "a", 1), {"--validation-share", "0.9"}), 2, {"--validation-share 0.9", "leaving none"});
+  expect_error(with(train_args(dir / "b", 1), {"--validation-share", "1"}), 2, {"--validation-share must be in [0, 1)"});
+  CHECK_FALSE(fs::exists(dir / "a" / "checkpoint.bin"));
+  // A manifest without an identity column: an explicit validation split is refused; the default
+  // simply trains on everything.
+  const fs::path anonymous = dir / "anonymous";
+  fs::copy(tiny_data(), anonymous, fs::copy_options::recursive);
+  std::string manifest = "file,split\n";
+  for (const auto& e : fs::directory_iterator(anonymous / "train")) manifest += "train/" + e.path().filename().string() + ",train\n";
+  spit(anonymous / "manifest.csv", manifest);
+  expect_error(with(train_args(dir / "c", 1), {"--data", anonymous.string(), "--validation-share", "0.2"}), 1,
+               {anonymous.string(), "'identity'"});
+  CHECK_FALSE(fs::exists(dir / "c" / "checkpoint.bin"));
+  exec_ok(with(train_args(dir / "d", 1), {"--data", anonymous.string()}));
+}
+
+TEST_CASE("selection: snapshots are scored into validation.csv and the best is RUNDIR/best", "[reliability][selection]") {
+  const fs::path& run = selected_run();
+  const std::string csv = slurp(run / "validation.csv");
+  INFO(csv);
+  std::istringstream in(csv);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  REQUIRE(lines.size() == 3);  // header + snapshots 2 and 4
+  CHECK(lines[0].rfind("iteration,", 0) == 0);
+  CHECK(contains(lines[0], ",selection,best"));
+  CHECK(lines[1].rfind("2,", 0) == 0);
+  CHECK(lines[2].rfind("4,", 0) == 0);
+  CHECK(fs::exists(run / "best" / "checkpoint.bin"));
+  const std::string best_iteration = lines[2].back() == '1' ? "00000004" : "00000002";
+  CHECK(slurp(run / "best" / "checkpoint.bin") == slurp(run / "snapshots" / best_iteration / "checkpoint.bin"));
+
+  // generate: the default is best; last, best and an iteration can be named.
+  const std::string ref = reference_track();
+  const fs::path out = temp_dir("selected_out") / "g.npy";
+  auto generate = [&](std::vector<std::string> extra) {
+    return with({"generate", "--model", run.string(), "--reference", ref, "--frames", "3", "--samples", "1", "--out", out.string()}, extra);
+  };
+  CHECK(contains(exec_ok(generate({})).out, "checkpoint best"));
+  CHECK(contains(exec_ok(generate({"--checkpoint", "last"})).out, run.string() + "/checkpoint.bin"));
+  CHECK(contains(exec_ok(generate({"--checkpoint", "2"})).out, "snapshots/00000002"));
+  CHECK(contains(exec_ok(generate({"--checkpoint", "best"})).out, "best/checkpoint.bin"));
+  fs::remove(out);
+  expect_error(generate({"--checkpoint", "3"}), 1, {"--checkpoint 3", "no snapshot at iteration 3", "00000002, 00000004"});
+  expect_error(generate({"--checkpoint", "newest"}), 2, {"--checkpoint must be last, best or an iteration", "'newest'"});
+  CHECK_FALSE(fs::exists(out));
+  expect_error({"eval", "--model", run.string(), "--data", tiny_data(), "--checkpoint", "7"}, 1, {"no snapshot at iteration 7"});
+}
+
+TEST_CASE("selection: a run without snapshots has no selection; asking for one is an error", "[reliability][selection]") {
+  const fs::path dir = temp_dir("no_snapshots");
+  const fs::path run = dir / "run";
+  exec_ok(train_args(run, 2));
+  CHECK_FALSE(fs::exists(run / "validation.csv"));
+  const std::string ref = reference_track();
+  const fs::path out = dir / "g.npy";
+  const std::vector<std::string> generate{"generate", "--model", run.string(), "--reference", ref, "--frames", "3", "--out", out.string()};
+  CHECK(contains(exec_ok(generate).out, "checkpoint last"));
+  expect_error(with(generate, {"--checkpoint", "best"}), 1, {"--checkpoint best", "no selected snapshot"});
+  expect_error(with(generate, {"--checkpoint", "2"}), 1, {"--checkpoint 2", "has no snapshots"});
+  exec_ok(with(generate, {"--checkpoint", "last"}));
+}
+
+TEST_CASE("selection: scoring snapshots does not change training, and a resumed run scores the same", "[reliability][selection]") {
+  const fs::path dir = temp_dir("selection_resume");
+  // The same run without snapshots: identical losses.
+  exec_ok(train_args(dir / "plain", 4, 2));
+  CHECK(loss_rows(dir / "plain") == loss_rows(selected_run()));
+  // Interrupted after the first snapshot, resumed: the same rows, the same selection.
+  exec_ok(with(train_args(dir / "resumed", 3, 3), {"--keep-every", "2"}));
+  exec_ok(with(resume_args(dir / "resumed", 4, 2), {"--keep-every", "2"}));
+  CHECK(loss_rows(dir / "resumed") == loss_rows(selected_run()));
+  CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
+  CHECK(slurp(dir / "resumed" / "best" / "checkpoint.bin") == slurp(selected_run() / "best" / "checkpoint.bin"));
+}
