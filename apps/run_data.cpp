@@ -37,7 +37,7 @@ std::string share_text(double share) {
 }
 
 RunData load(const std::string& dir, const std::string& origin, const std::string& split) {
-  if (!fs::is_directory(dir)) throw UsageError("--data " + dir + ": no such dataset folder");
+  if (!fs::is_directory(dir)) throw std::runtime_error("--data " + dir + ": no such dataset folder");
   RunData d;
   d.dir = absolute(dir);
   d.origin = origin;

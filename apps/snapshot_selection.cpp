@@ -88,6 +88,7 @@ SnapshotScorer make_snapshot_scorer(const RunData& data) {
                           h80.report.speed_ratio <= 1.3 && h80.diversity && h80.diversity->ratio >= 0.1;
     s.metrics.emplace_back("admitted", admitted ? 1 : 0);
     s.selection = fmd40(h80.report) + (admitted ? 0 : 1e6);
+    if (!admitted) s.note = "speed ratio outside [0.7, 1.3] or diversity below 0.1";
     return s;
   };
 }

@@ -29,7 +29,7 @@ std::string header_for(const SnapshotScore& s) {
     if (name.find_first_of(",\n\"") != std::string::npos) throw std::invalid_argument("metric name '" + name + "' is not a CSV column");
     h += "," + name;
   }
-  return h + ",selection,best";
+  return h + ",selection,best,note";
 }
 
 std::string number(double v) {
@@ -88,7 +88,10 @@ bool SelectionLog::add(std::int64_t iteration, const SnapshotScore& score) {
   const bool best = better_snapshot(score.selection, best_score_);
   std::string row = std::to_string(iteration);
   for (const auto& [name, value] : score.metrics) row += "," + number(value);
-  row += "," + number(score.selection) + (best ? ",1" : ",0");
+  std::string note = score.note;  // free text in one CSV field
+  for (char& c : note)
+    if (c == ',' || c == '\n' || c == '"') c = ';';
+  row += "," + number(score.selection) + (best ? ",1," : ",0,") + note;
   rows_.push_back(row);
   try {
     write();

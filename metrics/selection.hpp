@@ -21,13 +21,14 @@ namespace suhmo::metrics {
 struct SnapshotScore {
   std::vector<std::pair<std::string, double>> metrics;
   double selection = 0;
+  std::string note;  ///< why the scorer rejected the snapshot, "" when it did not (the last column)
 };
 
 /// True when `candidate` replaces `incumbent` (none yet: any finite candidate does).
 bool better_snapshot(double candidate, std::optional<double> incumbent);
 
 /// The log of a run's validation.csv: columns iteration, the metrics, selection, best (1 when the
-/// row was the best so far when written).
+/// row was the best so far when written), note.
 class SelectionLog {
  public:
   /// Reads `path` when it exists, keeping only the rows up to `keep_through` (a resumed run

@@ -23,7 +23,9 @@ std::string read(const fs::path& p) {
   return ss.str();
 }
 
-SnapshotScore score(double selection) { return {{{"kmd_40", selection * 2}, {"speed_ratio", 1.0}}, selection}; }
+SnapshotScore score(double selection) {
+  return {{{"kmd_40", selection * 2}, {"speed_ratio", 1.0}}, selection, selection > 2 ? "too slow, by far" : ""};
+}
 
 fs::path temp_file(const std::string& tag) {
   const fs::path dir = fs::temp_directory_path() / ("suhmo_selection_" + std::to_string(::getpid()));
@@ -68,16 +70,16 @@ TEST_CASE("selection: validation.csv rows, and a resumed log drops the replayed 
     log.add(3000, score(2));
   }
   CHECK(read(p) ==
-        "iteration,kmd_40,speed_ratio,selection,best\n"
-        "1000,6,1,3,1\n"
-        "2000,2,1,1,1\n"
-        "3000,4,1,2,0\n");
+        "iteration,kmd_40,speed_ratio,selection,best,note\n"
+        "1000,6,1,3,1,too slow; by far\n"
+        "2000,2,1,1,1,\n"
+        "3000,4,1,2,0,\n");
   {
     // Resumed from the checkpoint at 1500: the rows after it are replayed, so they go.
     SelectionLog log(p.string(), 1500);
     CHECK(log.rows() == 1);
     CHECK(*log.best_iteration() == 1000);
-    CHECK(read(p) == "iteration,kmd_40,speed_ratio,selection,best\n1000,6,1,3,1\n");
+    CHECK(read(p) == "iteration,kmd_40,speed_ratio,selection,best,note\n1000,6,1,3,1,too slow; by far\n");
     CHECK(log.add(2000, score(1)));
   }
   {
@@ -85,12 +87,12 @@ TEST_CASE("selection: validation.csv rows, and a resumed log drops the replayed 
     CHECK(log.rows() == 2);
     CHECK(*log.best_iteration() == 2000);
     // Other metric columns than the file's: refused, naming the file.
-    SnapshotScore other{{{"fmd_40", 1.0}}, 0.5};
+    SnapshotScore other{{{"fmd_40", 1.0}}, 0.5, ""};
     CHECK_THROWS_WITH(log.add(3000, other), Catch::Contains(p.string()));
     CHECK(log.rows() == 2);
   }
   // A row cut short by a kill is dropped on reading.
-  std::ofstream(p, std::ios::app) << "3000,4,1,2";
+  std::ofstream(p, std::ios::app) << "3000,4,1,2,0";
   SelectionLog log(p.string(), 5000);
   CHECK(log.rows() == 2);
   std::ofstream(p) << "a,b\n1,2\n";
