@@ -16,11 +16,14 @@
 #include <utility>
 #include <vector>
 
+#include "apps/run_data.hpp"
 #include "apps/run_dir.hpp"
 #include "apps/settings_cli.hpp"
-#include "io/atomic_file.hpp"
+#include "apps/snapshot_selection.hpp"
 #include "data/dataset.hpp"
+#include "data/split.hpp"
 #include "data/synth.hpp"
+#include "io/atomic_file.hpp"
 #include "models/trainer.hpp"
 
 namespace suhmo::cli {
@@ -162,8 +165,11 @@ void flush_csv(std::ofstream& csv, const std::string& run, std::int64_t last_sav
                              std::to_string(last_saved) + ") is kept in " + checkpoint_path(run));
 }
 
-void save(const std::string& run, const models::Trainer& trainer) {
-  nn::save_checkpoint(checkpoint_path(run), trainer.checkpoint());
+/// The trainer's checkpoint with the run's data records (apps/run_data.hpp).
+nn::Checkpoint run_checkpoint(const models::Trainer& trainer, const RunData& data) {
+  nn::Checkpoint c = trainer.checkpoint();
+  record_run_data(c, data);
+  return c;
 }
 
 /// Everything `suhmo train` was asked to do.
@@ -172,20 +178,24 @@ struct TrainRun {
   bool resume = false;
   ModelConfig model;
   TrainConfig train;
-  std::string data_dir, split;
+  RunDataRequest data_request;
+  RunData data;
+  std::unique_ptr<nn::Checkpoint> resumed;  ///< the checkpoint resumed from
   long long checkpoint_every = 200;
   double time_budget = 0;
   bool quiet = false;
 };
 
 cxxopts::Options train_options(const char* program) {
-  cxxopts::Options opts(program, "Train SUHMo. Without --data, trains on the built-in synthetic dataset.");
+  cxxopts::Options opts(program, "Train SUHMo. Without --data, trains on the real dataset bundled with suhmo (datasets/landmarks).");
   std::string preset_help = "values for many settings, overridden by their flags:";
   for (const Preset& p : presets()) preset_help += std::string(" ") + p.name + " = " + p.purpose + ",";
   preset_help.pop_back();
   // clang-format off
   opts.add_options()
-    ("data", "dataset folder (.npy tracks + optional manifest.csv); default: built-in synthetic data", cxxopts::value<std::string>())
+    ("data", "dataset folder (.npy tracks + optional manifest.csv), or 'synthetic' for the built-in synthetic data (written into "
+             "RUNDIR/synth-data); default: on --resume the run's own, else the bundled real data, here " + describe_default_data(),
+     cxxopts::value<std::string>())
     ("split", "manifest split to train on", cxxopts::value<std::string>()->default_value("train"))
     ("out", "run directory (checkpoint.bin, losses.csv)", cxxopts::value<std::string>())
     ("resume", "continue the run in --out from its checkpoint (only --iters and --keep-every may change)")
@@ -205,7 +215,8 @@ cxxopts::Options train_options(const char* program) {
 void read_checkpoint_configuration(TrainRun& run) {
   const std::string path = checkpoint_path(run.dir);
   if (!fs::exists(path)) throw std::runtime_error(path + ": nothing to resume (no checkpoint)");
-  nn::Checkpoint c = nn::load_checkpoint(path);
+  run.resumed = std::make_unique<nn::Checkpoint>(nn::load_checkpoint(path));
+  const nn::Checkpoint& c = *run.resumed;
   if (c.kind != models::kCheckpointKind) throw nn::CheckpointError(path + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
   auto it = c.extra.find("train_config");
   if (it == c.extra.end()) throw nn::CheckpointError(path + ": no training configuration");
@@ -257,8 +268,17 @@ TrainRun configure(const cxxopts::ParseResult& a) {
   run.time_budget = a["time-budget"].as<double>();
   if (run.time_budget < 0) throw UsageError("--time-budget must be >= 0");
   run.quiet = a.count("quiet") > 0;
-  run.split = a["split"].as<std::string>();
-  if (a.count("data")) run.data_dir = a["data"].as<std::string>();
+  run.data_request.split = a["split"].as<std::string>();
+  if (a.count("data")) run.data_request.data = a["data"].as<std::string>();
+  if (flag_given(a, "validation_share")) run.data_request.validation_share = run.train.validation_share;
+  run.data_request.default_share = run.train.validation_share;
+  // The data before the run directory: a bad --data or validation split leaves nothing behind.
+  if (run.resume) {
+    run.data = prepare_resumed_run_data(run.data_request, run.dir, *run.resumed);
+  } else {
+    run.data = prepare_new_run_data(run.data_request, run.dir);
+    run.train.validation_share = run.data.validation_share;  // the share applied, as the run's config states it
+  }
   return run;
 }
 
@@ -266,41 +286,54 @@ TrainRun configure(const cxxopts::ParseResult& a) {
 /// iteration-0 checkpoint, so a run directory always holds a loadable checkpoint).
 std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
   fs::create_directories(run.dir);
-  if (run.data_dir.empty()) {
-    run.data_dir = synth_data_path(run.dir);
-    if (!fs::exists(run.data_dir + "/manifest.csv")) {
-      data::SynthSummary s = data::write_synthetic_dataset(run.data_dir, data::SynthOptions{});
-      std::printf("built-in synthetic data: %d clips of %d frames in %s\n", s.clips, s.frames, run.data_dir.c_str());
-    }
-  }
-  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, data::load_dataset(run.data_dir, run.split));
+  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train);
   if (run.resume) {
-    trainer->restore(nn::load_checkpoint(checkpoint_path(run.dir)));
+    trainer->restore(*run.resumed);
+    run.resumed.reset();
     truncate_csv(losses_path(run.dir), trainer->iteration());
     std::printf("resuming %s at iteration %lld of %lld\n", run.dir.c_str(), static_cast<long long>(trainer->iteration()),
                 static_cast<long long>(run.train.iters));
   } else {
     io::write_file_atomic(losses_path(run.dir), kCsvHeader);
-    save(run.dir, *trainer);
+    nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(*trainer, run.data));
   }
   const ModelConfig& m = run.model;
-  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s]\n", models::to_string(m.variant),
+  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s] (%s)\n", models::to_string(m.variant),
               m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "", m.joint_d ? "" : ", one-sample D",
               m.pair_g ? "" : ", one-sample G", m.hidden, run.train.batch, static_cast<long long>(run.train.iters),
-              run.data_dir.c_str(), run.split.c_str());
+              run.data.dir.c_str(), run.data_request.split.c_str(), run.data.origin.c_str());
+  if (!run.data.validation_identities.empty())
+    std::printf("validation split: %zu of the identities (%s), %zu tracks, held out of training\n", run.data.validation_identities.size(),
+                data::join_identities(run.data.validation_identities).c_str(), run.data.validation.size());
   return trainer;
 }
 
-/// GAN quality moves up and down during training: snapshots let a model be selected on held-out
-/// data afterwards (scripts/select_snapshot.py), not just the last one taken.
-void keep_snapshot(const std::string& run, const models::Trainer& trainer) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%08lld", static_cast<long long>(trainer.iteration()));
-  const std::string dir = run + "/snapshots/" + name;
+/// The snapshot scorer, when the run keeps snapshots and has a validation split.
+std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const models::Trainer& trainer) {
+  if (run.train.keep_every <= 0) return nullptr;
+  if (run.data.validation.empty()) {
+    std::printf("snapshots are kept but not scored: the run has no validation split\n");
+    return nullptr;
+  }
+  SnapshotScorer scorer;
+  try {
+    scorer = make_snapshot_scorer(run.data);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("validation split of " + run.data.dir + " (" + data::join_identities(run.data.validation_identities) +
+                             "): " + e.what());
+  }
+  return std::make_unique<SnapshotSelection>(run.dir, std::move(scorer), trainer.iteration());
+}
+
+/// GAN quality moves up and down during training: snapshots let the run select the one that
+/// scores best on held-out identities, not just the last one taken.
+void keep_snapshot(const TrainRun& run, models::Trainer& trainer, SnapshotSelection* selection) {
+  const std::string dir = snapshot_path(run.dir, trainer.iteration());
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
-  nn::save_checkpoint(checkpoint_path(dir), trainer.checkpoint());
+  nn::save_checkpoint(checkpoint_path(dir), run_checkpoint(trainer, run.data));
+  if (selection) selection->score(trainer, trainer.iteration(), run.quiet);
 }
 
 /// How the training loop ended.
@@ -312,6 +345,7 @@ struct LoopEnd {
 };
 
 LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
+  const std::unique_ptr<SnapshotSelection> selection = open_selection(run, trainer);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   std::ofstream csv(losses_path(run.dir), std::ios::app);
@@ -333,12 +367,14 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
     csv << csv_row(s, elapsed());
     const std::int64_t done = trainer.iteration() - first;
     const bool last = trainer.iteration() == iters;
+    // The snapshot (and its score) before the checkpoint: a run resumed from a checkpoint has
+    // every snapshot up to it, and replays the later ones.
+    if (keep_every > 0 && trainer.iteration() % keep_every == 0) keep_snapshot(run, trainer, selection.get());
     if (trainer.iteration() % run.checkpoint_every == 0 || last) {
       flush_csv(csv, run.dir, end.last_saved);
-      save(run.dir, trainer);
+      nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(trainer, run.data));
       end.last_saved = trainer.iteration();
     }
-    if (keep_every > 0 && trainer.iteration() % keep_every == 0) keep_snapshot(run.dir, trainer);
     if (!run.quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
       double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
       std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
@@ -349,7 +385,7 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
     }
     if (g_stop_signal != 0 || (run.time_budget > 0 && elapsed() >= run.time_budget)) {
       flush_csv(csv, run.dir, end.last_saved);
-      save(run.dir, trainer);
+      nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(trainer, run.data));
       end.last_saved = trainer.iteration();
       end.reason = g_stop_signal != 0 ? LoopEnd::Reason::Signal : LoopEnd::Reason::TimeBudget;
       break;

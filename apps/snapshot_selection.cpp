@@ -9,7 +9,7 @@
 
 #include "apps/run_dir.hpp"
 #include "autograd/tape.hpp"
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 #include "metrics/evaluation.hpp"
 #include "models/animator.hpp"
 
@@ -111,7 +111,7 @@ void SnapshotSelection::copy_to_best(std::int64_t iteration) const {
   std::error_code ec;
   fs::create_directories(best_path(run_), ec);
   if (ec) throw std::runtime_error("cannot create " + best_path(run_) + ": " + ec.message());
-  data::write_file_atomic(checkpoint_path(best_path(run_)), read_bytes(from));
+  io::write_file_atomic(checkpoint_path(best_path(run_)), read_bytes(from));
 }
 
 void SnapshotSelection::score(models::Trainer& trainer, std::int64_t iteration, bool quiet) {

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "data/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 namespace suhmo::metrics {
 
@@ -111,7 +111,7 @@ void SelectionLog::write() const {
     std::filesystem::remove(path_, ec);
     return;
   }
-  data::write_file_atomic(path_, text);
+  io::write_file_atomic(path_, text);
 }
 
 }  // namespace suhmo::metrics

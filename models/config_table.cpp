@@ -61,6 +61,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
                   {"lambda_speed", "0"}, {"burn_in", "0"}, {"burn_in_share", "0.5"}, {"ema_decay", "0"}, {"keep_every", "0"}};
     for (const auto& [key, value] : added) kv.emplace(key, value);
   }
+  // Version 2 runs trained on every identity of their split.
+  if (version < 3 && kind == ConfigKind::Train) kv.emplace("validation_share", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -37,8 +37,14 @@ SUHMO_SETTING(double, ema_decay, 0, closed_open(0, 1), Fixed,
               "generate/eval (not in the paper; 0 = off)")
 // GAN quality swings between checkpoints, so a run keeps snapshots to select from.
 SUHMO_SETTING(std::int64_t, keep_every, 0, closed(0, 1e9), MayChange,
-              "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER, a run directory each for generate/eval and "
-              "scripts/select_snapshot.py (0 = none)")
+              "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER, a run directory each, scored on the "
+              "validation split into RUNDIR/validation.csv; the best is copied to RUNDIR/best (0 = none)")
+// Snapshots are selected on people training never saw, and never on the test split
+// (data/split.hpp: which identities, by a hash of their names). The identities held out are
+// recorded in the checkpoint next to this share.
+SUHMO_SETTING(double, validation_share, 0.2, closed_open(0, 1), Fixed,
+              "share of the train split's identities held out, whole, as the validation split snapshots are scored on "
+              "(at least one identity; 0 = none; by default only when the data has 2 or more identities)")
 SUHMO_SETTING(bool, same_track_pairs, false, unbounded(), Fixed, "pairs are two windows of the same track (false: random pairs)")
 SUHMO_SETTING(bool, augment, true, unbounded(), Fixed, "rescale/translation/mirror augmentation")
 SUHMO_SETTING(bool, centre_frames, false, unbounded(), Fixed,
