@@ -181,6 +181,7 @@ struct TrainRun {
   RunDataRequest data_request;
   RunData data;
   std::unique_ptr<nn::Checkpoint> resumed;  ///< the checkpoint resumed from
+  SnapshotScorer scorer;                    ///< empty: snapshots are not scored
   long long checkpoint_every = 200;
   double time_budget = 0;
   bool quiet = false;
@@ -279,6 +280,14 @@ TrainRun configure(const cxxopts::ParseResult& a) {
     run.data = prepare_new_run_data(run.data_request, run.dir);
     run.train.validation_share = run.data.validation_share;  // the share applied, as the run's config states it
   }
+  if (run.train.keep_every > 0 && !run.data.validation.empty()) {
+    try {
+      run.scorer = make_snapshot_scorer(run.data);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("validation split of " + run.data.dir + " (" + data::join_identities(run.data.validation_identities) +
+                               "): " + e.what());
+    }
+  }
   return run;
 }
 
@@ -311,18 +320,11 @@ std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
 /// The snapshot scorer, when the run keeps snapshots and has a validation split.
 std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const models::Trainer& trainer) {
   if (run.train.keep_every <= 0) return nullptr;
-  if (run.data.validation.empty()) {
+  if (!run.scorer) {
     std::printf("snapshots are kept but not scored: the run has no validation split\n");
     return nullptr;
   }
-  SnapshotScorer scorer;
-  try {
-    scorer = make_snapshot_scorer(run.data);
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error("validation split of " + run.data.dir + " (" + data::join_identities(run.data.validation_identities) +
-                             "): " + e.what());
-  }
-  return std::make_unique<SnapshotSelection>(run.dir, std::move(scorer), trainer.iteration());
+  return std::make_unique<SnapshotSelection>(run.dir, run.scorer, trainer.iteration());
 }
 
 /// GAN quality moves up and down during training: snapshots let the run select the one that
