@@ -10,7 +10,7 @@
 #include "apps/run_dir.hpp"
 #include "autograd/tape.hpp"
 #include "io/atomic_file.hpp"
-#include "metrics/evaluation.hpp"
+#include "metrics/validation.hpp"
 #include "models/animator.hpp"
 
 namespace suhmo::cli {
@@ -43,52 +43,31 @@ std::int64_t checkpoint_iteration(const std::string& file) {
 }  // namespace
 
 SnapshotScorer make_snapshot_scorer(const RunData& data) {
-  // Fitted once: the suite's PCA bases on the training tracks, references from the validation
-  // tracks. Generation seeds come from the options, never from the trainer.
-  auto train = std::make_shared<const std::vector<TrackMatrix>>(frames_of(data.train));
-  auto validation = std::make_shared<const std::vector<TrackMatrix>>(frames_of(data.validation));
-  auto suite = std::make_shared<const metrics::MetricSuite>(metrics::MetricSuite::fit(*train));
-  metrics::EvalOptions o;
-  o.horizons = {40, 80};
-  o.samples = 4;
-  o.max_references = 24;
-  o.drift_references = 8;
-  o.drift_frames = 400;
-  o.anchors = false;
-  o.seed = 1;
-  metrics::reference_windows(*validation, 81, o.stride, o.max_references);  // fewer than 2 windows: fail now, not at the first snapshot
-  return [train, validation, suite, o](models::Generator& g) {
+  // Fitted once: the suite on the training tracks, plausibility calibrated and references cut on
+  // the validation tracks. Generation seeds come from the scorer's options, never from the trainer.
+  auto scorer = std::make_shared<const metrics::ValidationScorer>(frames_of(data.train), frames_of(data.validation));
+  return [scorer](models::Generator& g) {
     const metrics::GenerateFn generate = [&g](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t seed) {
       models::AnimatorOptions ao;
       ao.samples = samples;
       ao.seed = seed;
       return models::animate(g, ref, frames, ao);
     };
-    const metrics::EvalResult r = metrics::evaluate_generator(*suite, *train, *validation, o, generate);
+    const metrics::ValidationScore v = scorer->score(generate);
     metrics::SnapshotScore s;
-    const auto fmd40 = [](const metrics::MetricReport& m) {
-      for (const metrics::FmdScore& f : m.fmd)
-        if (f.tau == 40) return f.result.distance;
-      return std::nan("");
-    };
-    const metrics::HorizonResult& h40 = r.horizons.at(0);
-    const metrics::HorizonResult& h80 = r.horizons.at(1);
-    s.metrics.emplace_back("fmd_40", fmd40(h80.report));
-    s.metrics.emplace_back("fld_80", h80.report.fld.distance);
-    s.metrics.emplace_back("speed_ratio_40", h40.report.speed_ratio);
-    s.metrics.emplace_back("speed_ratio_80", h80.report.speed_ratio);
-    s.metrics.emplace_back("static_share_80", h80.report.static_share);
-    s.metrics.emplace_back("diversity_80", h80.diversity ? h80.diversity->ratio : std::nan(""));
-    double worst_drift = 0;
-    for (std::size_t b = 0; b < r.drift.size(); ++b) {
-      s.metrics.emplace_back("drift_fld_" + std::to_string((b + 1) * 40), r.drift[b].distance);
-      worst_drift = std::max(worst_drift, r.drift[b].distance);
-    }
-    const bool admitted = h40.report.speed_ratio >= 0.7 && h40.report.speed_ratio <= 1.3 && h80.report.speed_ratio >= 0.7 &&
-                          h80.report.speed_ratio <= 1.3 && h80.diversity && h80.diversity->ratio >= 0.1;
-    s.metrics.emplace_back("admitted", admitted ? 1 : 0);
-    s.selection = fmd40(h80.report) + (admitted ? 0 : 1e6);
-    if (!admitted) s.note = "speed ratio outside [0.7, 1.3] or diversity below 0.1";
+    s.metrics = {{"admitted", v.admitted ? 1.0 : 0.0},
+                 {"max_block_implausible", v.max_block_implausible},
+                 {"KMD_40", v.kmd40.value},
+                 {"KMD_40_se", v.kmd40.se},
+                 {"FMD_40", v.fmd40},
+                 {"speed_ratio_40", v.speed_ratio_40},
+                 {"speed_ratio_80", v.speed_ratio_80},
+                 {"static_share", v.static_share},
+                 {"diversity_80", v.diversity_80}};
+    for (std::size_t b = 0; b < v.implausible_blocks.size(); ++b)
+      s.metrics.emplace_back("implausible_" + std::to_string((b + 1) * scorer->options().block), v.implausible_blocks[b]);
+    s.selection = v.selection_score;
+    s.note = v.rejected_because;
     return s;
   };
 }

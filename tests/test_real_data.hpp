@@ -11,10 +11,10 @@
 
 namespace suhmo::testing {
 
-/// SUHMO_LANDMARKS_DIR overrides the default (e.g. a worktree whose ../shared is elsewhere).
+/// The dataset bundled in the tree (datasets/landmarks); SUHMO_LANDMARKS_DIR overrides it.
 inline std::string real_landmarks_dir() {
   if (const char* dir = std::getenv("SUHMO_LANDMARKS_DIR"); dir != nullptr && *dir != '\0') return dir;
-  return std::string(SUHMO_SHARED_DATA) + "/landmarks";
+  return SUHMO_LANDMARKS;
 }
 
 inline bool have_real_landmarks() { return std::filesystem::exists(real_landmarks_dir() + "/manifest.csv"); }
