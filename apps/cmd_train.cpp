@@ -70,6 +70,7 @@ struct BaselineReset {
 };
 const std::vector<BaselineReset> kBaselineResets{
     {"delta", "1", {"velocity_modes", "mean_reversion"}},
+    {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
     {"adversarial", "0", {"lambda_speed"}},
 };
 

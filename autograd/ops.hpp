@@ -71,6 +71,11 @@ Var layer_norm(Var x, Var gain, Var bias, Real eps = Real(1e-5));
 /// With `causal`, query t attends to keys j <= t + (Tk - Tq).
 Var attention(Var q, Var k, Var v, Index batch, bool causal);
 
+// ---- ops_geometry.cpp: batches of 2-D point sets, rows x0,y0,x1,y1,... --------------------
+/// Per-row similarity e^s R(θ) p + t of every point; pose (B,4) = [s, θ, t_x, t_y].
+/// points (B,2N), pose (B,4) -> (B,2N).
+Var similarity_transform(Var points, Var pose);
+
 // ---- ops_loss.cpp --------------------------------------------------------------------------
 Var hinge_real(Var scores);  ///< mean relu(1 - s): the D loss on real samples
 Var hinge_fake(Var scores);  ///< mean relu(1 + s): the D loss on generated samples

@@ -147,6 +147,7 @@ class WindowSampler {
   int window_length() const { return options_.obs_len + options_.pred_len; }
   std::uint64_t num_starts() const { return cumulative_starts_.empty() ? 0 : cumulative_starts_.back(); }
   const SamplerOptions& options() const { return options_; }
+  const std::vector<Track>& tracks() const { return tracks_; }
 
   /// B windows (B even, > 0), each L x 136, normalised per window (then augmented if enabled);
   /// rows 2k and 2k+1 form a pair.

@@ -14,6 +14,12 @@ const std::vector<std::pair<WindowMode, const char*>>& EnumNames<WindowMode>::va
   return names;
 }
 
+const std::vector<std::pair<OutputSpace, const char*>>& EnumNames<OutputSpace>::values() {
+  static const std::vector<std::pair<OutputSpace, const char*>> names{{OutputSpace::Landmarks, "landmarks"},
+                                                                      {OutputSpace::PoseExpression, "pose_expression"}};
+  return names;
+}
+
 const char* to_string(Variant v) { return v == Variant::Rnn ? "rnn" : "transformer"; }
 
 const char* to_string(WindowMode w) {
@@ -49,6 +55,10 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return !(c.delta && c.velocity_modes > 0); }},
       {"mean_reversion", "must be 0 with delta (mean reversion is defined for the velocity generator)",
        [](const ModelConfig& c) { return !(c.delta && c.mean_reversion > 0); }},
+      {"output_space", "must be landmarks with delta (pose_expression is defined for the velocity generator)",
+       [](const ModelConfig& c) { return !(c.delta && c.output_space == OutputSpace::PoseExpression); }},
+      {"velocity_modes", "must be 0 with output_space pose_expression (it replaces the velocity)",
+       [](const ModelConfig& c) { return !(c.output_space == OutputSpace::PoseExpression && c.velocity_modes > 0); }},
       {"delta", "is defined for the rnn variant only", [](const ModelConfig& c) { return !(c.delta && c.variant == Variant::Transformer); }},
   };
   return rules;

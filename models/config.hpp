@@ -20,6 +20,16 @@ enum class WindowMode {
   Full,    ///< no multi-scale: one window covering the whole sequence (ablation)
 };
 
+/// What G's head predicts per frame (ModelConfig::output_space).
+enum class OutputSpace {
+  Landmarks,       ///< a velocity of the 136 coordinates (the paper)
+  PoseExpression,  ///< a step of [log-scale, rotation, t_x, t_y, expression coefficients]
+};
+
+template <>
+struct EnumNames<OutputSpace> {
+  static const std::vector<std::pair<OutputSpace, const char*>>& values();
+};
 template <>
 struct EnumNames<Variant> {
   static const std::vector<std::pair<Variant, const char*>>& values();

@@ -63,6 +63,14 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Version 2 runs trained on every identity of their split.
   if (version < 3 && kind == ConfigKind::Train) kv.emplace("validation_share", "0");
+  if (version < 4) {
+    // Texts before version 4 have no pose + expression output space and no discriminator augmentation.
+    const std::vector<std::pair<const char*, const char*>> added =
+        kind == ConfigKind::Model
+            ? std::vector<std::pair<const char*, const char*>>{{"output_space", "landmarks"}, {"expression_modes", "16"}, {"expression_bound", "3"}}
+            : std::vector<std::pair<const char*, const char*>>{{"d_augment", "0"}, {"d_augment_noise", "0"}};
+    for (const auto& [key, value] : added) kv.emplace(key, value);
+  }
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -1,8 +1,11 @@
 #include "models/generator.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 
 #include "autograd/ops.hpp"
+#include "models/shape_model.hpp"
 
 SUHMO_BEGIN
 namespace models {
@@ -25,8 +28,14 @@ bool uses_anchor(const ModelConfig& c) { return c.anchor_input && !c.delta; }
 /// Width of the per-frame input: [x, v] (delta: [x - x0, x0]), plus x - x0 with the anchor.
 Index frame_inputs(const ModelConfig& c) { return (uses_anchor(c) ? 3 : 2) * kFrameDim; }
 
-/// Output width of a velocity head: 136, or the number of velocity modes.
-Index head_outputs(const ModelConfig& c) { return c.velocity_modes > 0 ? c.velocity_modes : kFrameDim; }
+constexpr Index kPoseDim = 4;  // [log-scale, angle, t_x, t_y]
+bool pose_expression(const ModelConfig& c) { return c.output_space == OutputSpace::PoseExpression; }
+
+/// Output width of the head: 136, the number of velocity modes, or the pose + expression step.
+Index head_outputs(const ModelConfig& c) {
+  if (pose_expression(c)) return kPoseDim + c.expression_modes;
+  return c.velocity_modes > 0 ? c.velocity_modes : kFrameDim;
+}
 
 /// x + velocity, pulled back towards x0 by ModelConfig::mean_reversion.
 Var integrate(const ModelConfig& c, Var x, Var velocity, Var x0) {
@@ -45,12 +54,13 @@ RnnGenerator::RnnGenerator(const ModelConfig& c, nn::Rng& rng)
       lstm_(store_, "lstm", frame_inputs(c) + (c.pair_g ? c.hidden : 0), c.hidden, rng),
       head_(store_, "head", {c.hidden + frame_inputs(c), c.hidden, c.hidden, head_outputs(c)}, rng, head_options(c, Real(0.01))) {
   start_quiet(head_);
-  if (c.velocity_modes > 0) velocity_basis_ = store_.add("velocity_basis", kFrameDim, c.velocity_modes);
+  add_constants(store_, c);
 }
 
 void RnnGenerator::begin(Var x0, Var v0) {
   state_kept_ = false;
   x0_ = x0;
+  begin_output(config_, x0);
   if (config_.learned_init) {
     // The authors' MLP_init is Linear -> ReLU -> Linear; LeakyReLU with slope 0 is exactly ReLU.
     state_ = init_(ad::concat_cols({x0, v0}));
@@ -74,13 +84,14 @@ Var RnnGenerator::step(Var x, Var v) {
   state_ = lstm_.step(ad::concat_cols(input_), state_);
   frame_.insert(frame_.begin(), nn::lstm_hidden(state_));
   Var out = head_(ad::concat_cols(frame_));
-  return config_.delta ? ad::add(x0_, out) : integrate(config_, x, velocity_from_head(config_, out), x0_);
+  return config_.delta ? ad::add(x0_, out) : next_frame(config_, x, out, x0_);
 }
 
 void RnnGenerator::keep_state_off_tape() {
   kept_state_ = state_.val();
   kept_x0_ = x0_.val();
   state_kept_ = true;
+  keep_output_off_tape();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -99,12 +110,13 @@ TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
       head_(store_, "head", {c.embed + (c.head_skip ? frame_inputs(c) : 0), c.hidden, head_outputs(c)}, rng,
             {true, Real(0.2), nn::Init::TorchDefault, false}) {
   start_quiet(head_);
-  if (c.velocity_modes > 0) velocity_basis_ = store_.add("velocity_basis", kFrameDim, c.velocity_modes);
+  add_constants(store_, c);
 }
 
 void TransformerGenerator::begin(Var x0, Var) {
   x0_ = x0;
   x0_kept_ = false;
+  begin_output(config_, x0);
   for (Memory* m : {&self_memory_, &cross_memory_}) {
     m->keys.clear();
     m->values.clear();
@@ -135,6 +147,7 @@ Var TransformerGenerator::attend(nn::Attention& att, Var query_from, Var keys_fr
 void TransformerGenerator::keep_state_off_tape() {
   kept_x0_ = x0_.val();
   x0_kept_ = true;
+  keep_output_off_tape();
 }
 
 void TransformerGenerator::detach_history() {
@@ -167,15 +180,132 @@ Var TransformerGenerator::step(Var x, Var v) {
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
-  if (!config_.head_skip) return integrate(config_, x, velocity_from_head(config_, head_(y)), x0_);
+  if (!config_.head_skip) return next_frame(config_, x, head_(y), x0_);
   frame_.insert(frame_.begin(), y);  // [y, x, s v (, x - x0)], as the RNN head's [h, x, v]
-  return integrate(config_, x, velocity_from_head(config_, head_(ad::concat_cols(frame_))), x0_);
+  return next_frame(config_, x, head_(ad::concat_cols(frame_)), x0_);
 }
 
 void Generator::set_velocity_basis(const Mat& basis) {
   ad::check_shape(velocity_basis_.defined() && basis.rows() == velocity_basis_.rows() && basis.cols() == velocity_basis_.cols(),
                   "set_velocity_basis", "needs a (136, velocity_modes) basis and a generator with velocity modes");
   velocity_basis_.value() = basis;
+}
+
+void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
+  if (c.velocity_modes > 0) velocity_basis_ = store.add("velocity_basis", kFrameDim, c.velocity_modes);
+  if (pose_expression(c)) {
+    mean_shape_ = store.add("mean_shape", 1, kFrameDim);
+    expression_basis_ = store.add("expression_basis", kFrameDim, c.expression_modes);
+    pose_spread_ = store.add("pose_spread", 1, 2);
+    expression_bound_ = static_cast<Real>(c.expression_bound);
+  }
+}
+
+void Generator::set_shape_model(const Mat& mean_shape, const Mat& basis, const Mat& pose_spread) {
+  ad::check_shape(mean_shape_.defined() && mean_shape.rows() == 1 && mean_shape.cols() == kFrameDim &&
+                      basis.rows() == kFrameDim && basis.cols() == expression_basis_.cols() && pose_spread.rows() == 1 &&
+                      pose_spread.cols() == 2 && pose_spread.minCoeff() > 0,
+                  "set_shape_model",
+                  "needs a (1,136) mean shape, a (136, expression_modes) basis, a positive (1,2) pose spread and a pose + expression generator");
+  mean_shape_.value() = mean_shape;
+  expression_basis_.value() = basis;
+  pose_spread_.value() = pose_spread;
+}
+
+namespace {
+/// The decoder's soft bound: y = a tanh(x / a) elementwise (a > 0), and its inverse for fitted states.
+Var soft_bound(Var x, Real a) { return ad::scale(ad::tanh(ad::scale(x, Real(1) / a)), a); }
+double unbound(double y, double a) { return a * std::atanh(std::clamp(y / a, -0.999, 0.999)); }
+}  // namespace
+
+void Generator::begin_output(const ModelConfig& c, Var x0) {
+  output_kept_ = false;
+  if (!pose_expression(c)) return;
+  const Eigen::RowVectorXd mean = mean_shape_.value().cast<double>();
+  ad::check_shape(mean.squaredNorm() > 0, "Generator", "the pose + expression space needs a shape model (set_shape_model)");
+  const Index B = x0.rows(), K = expression_basis_.cols();
+  MatMap p = ad::tape().new_value(B, kPoseDim + K), shapes = ad::tape().new_value(B, kFrameDim);
+  p.setZero();
+  for (Index b = 0; b < B; ++b) {
+    const Eigen::RowVectorXd frame = x0.val().row(b).cast<double>();
+    const ShapePose pose = pose_of(frame, mean);
+    shapes.row(b) = shape_in_pose_frame(frame, pose).cast<Real>();
+    p.row(b).head(kPoseDim) << Real(pose.log_scale), Real(pose.angle), Real(pose.tx), Real(pose.ty);
+  }
+  start_p_ = state_p_ = ad::tape().constant(p);
+  reference_shape_ = ad::tape().constant(shapes);
+  last_frame_ = x0;  // p_0 decodes to x0 (up to rounding): frame 0 continues from p_0
+}
+
+void Generator::keep_output_off_tape() {
+  if (!state_p_.defined()) return;
+  kept_p_ = state_p_.val();
+  kept_start_p_ = start_p_.val();
+  kept_reference_shape_ = reference_shape_.val();
+  kept_last_frame_ = last_frame_.val();
+  output_kept_ = true;
+}
+
+Var Generator::pose_state_of(Var x) {
+  if (output_kept_) {
+    state_p_ = ad::tape().constant(kept_p_);
+    start_p_ = ad::tape().constant(kept_start_p_);
+    reference_shape_ = ad::tape().constant(kept_reference_shape_);
+    last_frame_ = ad::tape().constant(kept_last_frame_);
+    output_kept_ = false;
+  }
+  if (x.rows() == last_frame_.rows() && (x.val().array() == last_frame_.val().array()).all()) return state_p_;
+  // A frame G did not decode (a teacher-forced real one): its state is fitted, as data.
+  const Index B = x.rows(), K = expression_basis_.cols();
+  const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
+  const auto bound = static_cast<double>(expression_bound_);
+  MatMap p = ad::tape().new_value(B, kPoseDim + K);
+  for (Index b = 0; b < B; ++b) {
+    const PoseExpression f = fit_pose_expression(x.val().row(b).cast<double>(), reference_shape_.val().row(b).cast<double>(), basis);
+    // The decoder bounds what it decodes (decode()); the fit gives the decoded values, so the
+    // state is their inverse image.
+    double scale = f.pose.log_scale, angle = f.pose.angle;
+    if (bound > 0) {
+      const double s0 = start_p_.val()(b, 0), a0 = start_p_.val()(b, 1);
+      scale = s0 + unbound(scale - s0, bound * pose_spread_.value()(0, 0));
+      angle = a0 + unbound(angle - a0, bound * pose_spread_.value()(0, 1));
+    }
+    p.row(b).head(kPoseDim) << Real(scale), Real(angle), Real(f.pose.tx), Real(f.pose.ty);
+    for (Index k = 0; k < K; ++k) p(b, kPoseDim + k) = Real(bound > 0 ? unbound(f.coefficients[k], bound) : f.coefficients[k]);
+  }
+  return ad::tape().constant(p);
+}
+
+Var Generator::decode(Var p) const {
+  const Index K = expression_basis_.cols();
+  Var pose = ad::slice_cols(p, 0, kPoseDim);
+  Var coefficients = ad::slice_cols(p, kPoseDim, K);
+  if (expression_bound_ > 0) {
+    // Expression in units of its spread; scale and rotation within the same number of their
+    // within-track spreads of the reference's own (translation is left free).
+    coefficients = soft_bound(coefficients, expression_bound_);
+    std::vector<Var> parts;
+    for (Index j = 0; j < 2; ++j) {
+      Var start = ad::slice_cols(start_p_, j, 1);
+      Var deviation = ad::sub(ad::slice_cols(pose, j, 1), start);
+      parts.push_back(ad::add(start, soft_bound(deviation, expression_bound_ * pose_spread_.value()(0, j))));
+    }
+    parts.push_back(ad::slice_cols(pose, 2, 2));
+    pose = ad::concat_cols(parts);
+  }
+  // A constant copy: the basis is data, not a weight, so it must not receive a gradient.
+  Var shape = ad::add(reference_shape_, ad::matmul_nt(coefficients, ad::tape().constant(expression_basis_.value())));
+  return ad::similarity_transform(shape, pose);
+}
+
+Var Generator::next_frame(const ModelConfig& c, Var x, Var out, Var x0) {
+  if (!pose_expression(c)) return integrate(c, x, velocity_from_head(c, out), x0);
+  Var previous = pose_state_of(x);
+  Var p = ad::add(previous, out);
+  if (c.mean_reversion > 0) p = ad::sub(p, ad::scale(ad::sub(previous, start_p_), static_cast<Real>(c.mean_reversion)));
+  state_p_ = p;
+  last_frame_ = decode(p);
+  return last_frame_;
 }
 
 Var Generator::velocity_from_head(const ModelConfig& c, Var out) {

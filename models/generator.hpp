@@ -39,11 +39,39 @@ class Generator {
   virtual ad::ParamStore& params() = 0;
   /// Sets the velocity modes (ModelConfig::velocity_modes): (136, K), orthonormal columns.
   void set_velocity_basis(const Mat& basis);
+  /// Sets the shape model of the pose + expression output space (models/shape_model.hpp): the
+  /// train mean shape (1, 136), the expression basis (136, expression_modes) and the within-track
+  /// spread (1, 2) of the log-scale and the rotation.
+  void set_shape_model(const Mat& mean_shape, const Mat& expression_basis, const Mat& pose_spread);
 
  protected:
+  /// Adds the model's constants (velocity modes, shape model) that `c` asks for to `store`.
+  void add_constants(ad::ParamStore& store, const ModelConfig& c);
+  /// The next frame from the head's output `out` and the current frame x: x + velocity (the
+  /// landmark space, with the velocity modes and mean reversion), or decode(p + Δp) (the pose +
+  /// expression space, whose state begin_output() starts and keep_output_off_tape() keeps).
+  Var next_frame(const ModelConfig& c, Var x, Var out, Var x0);
+  void begin_output(const ModelConfig& c, Var x0);
+  void keep_output_off_tape();
+
+ private:
   /// The head's output as a velocity: itself, or its combination of the velocity modes.
   Var velocity_from_head(const ModelConfig& c, Var out);
-  ad::Parameter velocity_basis_;  // (136, K), a constant of the model: it never gets a gradient
+  /// The pose + expression state of the frame fed to step(): G's own state when x is the frame
+  /// it decoded last, else (teacher forcing: a real frame) the state fitted to x, a constant.
+  Var pose_state_of(Var x);
+  Var decode(Var state) const;
+
+  ad::Parameter velocity_basis_;    // (136, K), a constant of the model: it never gets a gradient
+  ad::Parameter mean_shape_;        // (1, 136) pose + expression space: the train mean shape
+  ad::Parameter expression_basis_;  // (136, K) likewise constants
+  ad::Parameter pose_spread_;       // (1, 2) likewise
+  // Pose + expression state (B, 4 + K), its start p_0, the references' aligned shapes (B, 136)
+  // and the last decoded frame; on the tape, or as values after keep_output_off_tape().
+  Var state_p_, start_p_, reference_shape_, last_frame_;
+  Mat kept_p_, kept_start_p_, kept_reference_shape_, kept_last_frame_;
+  bool output_kept_ = false;
+  Real expression_bound_ = 0;  // ModelConfig::expression_bound
 };
 
 /// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned

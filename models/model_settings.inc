@@ -55,6 +55,20 @@ SUHMO_SETTING(int, velocity_modes, 0, closed(0, 136), Fixed,
 // Per-frame velocities are ~100x smaller than positions in the unit square, so unscaled they
 // barely register in D's first layer (and spectral norm keeps D from growing the weights to
 // compensate). The trainer replaces 0 by the data's RMS ratio when the run starts.
+// The identity shape cannot deform: G moves a similarity transform and expression coefficients
+// around the reference's own aligned shape, x = e^s R(θ) (S_ref + E c~) + t (models/shape_model.hpp,
+// models/generator.hpp); E is measured on the training tracks when the run starts and stored with G.
+SUHMO_SETTING(OutputSpace, output_space, OutputSpace::Landmarks, unbounded(), Fixed,
+              "what G predicts per frame: landmarks (a velocity of the 136 coordinates, the paper) or pose_expression (a step of "
+              "log-scale, rotation, translation and expression coefficients around the reference's own shape; velocity G, "
+              "without velocity modes)")
+SUHMO_SETTING(int, expression_modes, 16, closed(1, 64), Fixed,
+              "pose_expression: the number of expression directions (leading within-track shape directions of the training data)")
+// Without a bound the coefficients and the scale wander to values no real face takes (measured,
+// docs/training.md); tanh keeps the decoder smooth.
+SUHMO_SETTING(double, expression_bound, 3, closed(0, 100), Fixed,
+              "pose_expression: soft bound b of the coefficients (b tanh(c / b), in standard deviations) and of log-scale and "
+              "rotation about the reference's (in within-track spreads); 0 = unbounded")
 SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
               "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
 SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,

@@ -45,6 +45,13 @@ SUHMO_SETTING(std::int64_t, keep_every, 0, closed(0, 1e9), MayChange,
 SUHMO_SETTING(double, validation_share, 0.2, closed_open(0, 1), Fixed,
               "share of the train split's identities held out, whole, as the validation split snapshots are scored on "
               "(at least one identity; 0 = none; by default only when the data has 2 or more identities)")
+// DiffAugment / ADA: discriminators overfit on small data; augmenting real and generated
+// sequences alike (losses/d_augment.hpp) does not teach G to produce augmented data.
+SUHMO_SETTING(double, d_augment, 0, closed(0, 1), Fixed,
+              "probability that a pair of sequences, real or generated, reaches every discriminator through a random "
+              "similarity (all frames and both members alike; D and G steps; not in the paper; 0 = off)")
+SUHMO_SETTING(double, d_augment_noise, 0, closed(0, 0.1), Fixed,
+              "standard deviation of per-frame noise added to the augmented sequences (unit-square units; 0 = none)")
 SUHMO_SETTING(bool, same_track_pairs, false, unbounded(), Fixed, "pairs are two windows of the same track (false: random pairs)")
 SUHMO_SETTING(bool, augment, true, unbounded(), Fixed, "rescale/translation/mirror augmentation")
 SUHMO_SETTING(bool, centre_frames, false, unbounded(), Fixed,

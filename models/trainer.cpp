@@ -10,6 +10,7 @@
 #include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
 #include "losses/velocity_moments.hpp"
+#include "models/shape_model.hpp"
 
 SUHMO_BEGIN
 namespace models {
@@ -137,6 +138,18 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   model_.validate();
   train_.validate();
   generator_ = make_generator(model_, rng_);
+  if (model_.output_space == OutputSpace::PoseExpression) {
+    // Measured once on the training tracks (not windows: a track's own mean shape needs the
+    // whole track), stored with G.
+    std::vector<TrackMatrix> frames;
+    for (const Track& t : sampler_.tracks()) frames.push_back(t.frames);
+    const ShapeModel shapes = estimate_shape_model(frames, model_.expression_modes);
+    Mat spread(1, 2);
+    spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
+    generator_->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
+  }
+  d_augment_.probability = train_.d_augment;
+  d_augment_.noise = train_.d_augment_noise;
   // G's velocity modes and the moment-matching term use the same directions (same windows), or
   // 24 of them without modes; measured once.
   if (model_.velocity_modes > 0 || train_.lambda_speed > 0) {
@@ -212,8 +225,12 @@ double Trainer::discriminator_step(StepStats& stats) {
     Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
     fake_positions = fake_sequence(real, r, burn_in);
   }
-  std::vector<Var> real_features = sequence_features(real.positions);
-  std::vector<Var> fake_features = sequence_features(fake_positions);
+  losses::Augmented real_seen = losses::augment_for_discriminators(real.positions, d_augment_, data_rng_);
+  losses::Augmented fake_seen = losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_);
+  stats.augmented_real = real_seen.transformed;
+  stats.augmented_fake = fake_seen.transformed;
+  std::vector<Var> real_features = sequence_features(real_seen.positions);
+  std::vector<Var> fake_features = sequence_features(fake_seen.positions);
   std::vector<Window> windows = draw_windows(model_, static_cast<int>(real_features.size()), rng_);
   discriminators_->params().zero_grad();
   Scores sr = discriminators_->score(real_features, k, windows);
@@ -263,7 +280,14 @@ void Trainer::generator_step(StepStats& stats) {
   if (adversarial) {
     discriminators_->params().set_requires_grad(false);  // D is frozen: no weight-gradient work
     std::vector<Window> windows = draw_windows(model_, static_cast<int>(fake_features.size()), rng_);
-    Var adv = losses::generator_adversarial(discriminators_->score(fake_features, k, windows));
+    // D judges what it was trained on: augmented sequences (G's gradient passes through the transform).
+    std::vector<Var> judged = fake_features;
+    if (d_augment_.probability > 0) {
+      losses::Augmented seen = losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_);
+      stats.augmented_g = seen.transformed;
+      judged = sequence_features(seen.positions);
+    }
+    Var adv = losses::generator_adversarial(discriminators_->score(judged, k, windows));
     discriminators_->params().set_requires_grad(true);
     stats.g_adversarial = adv.val()(0, 0);
     loss = ad::add(loss, adv);

@@ -12,6 +12,7 @@
 
 #include "autograd/gemm.hpp"
 #include "data/preprocess.hpp"
+#include "losses/d_augment.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/config_table.hpp"
 #include "models/discriminator.hpp"
@@ -44,6 +45,9 @@ struct StepStats {
   double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
   double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0, g_speed = 0;
   double g_grad_norm = 0, d_grad_norm = 0;
+  /// Sequences the discriminator augmentation transformed: real and generated in the D step,
+  /// generated in the G step.
+  int augmented_real = 0, augmented_fake = 0, augmented_g = 0;
   bool finite() const;
 };
 
@@ -84,6 +88,7 @@ class Trainer {
   std::unique_ptr<nn::Adam> adam_g_, adam_d_;
   data::WindowSampler sampler_;
   data::Rng data_rng_;
+  losses::DiscriminatorAugment d_augment_;
   Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
   std::int64_t iteration_ = 0;
 };

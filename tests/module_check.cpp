@@ -37,6 +37,8 @@ void check_module(const std::string& name, ParamStore& store, const std::vector<
     for (const ParamInfo& p : store.params())
       if (i >= p.offset && i < p.offset + static_cast<std::size_t>(p.rows * p.cols)) param = p.name;
     if (param.ends_with("weight_u")) continue;  // spectral-norm state, not a parameter
+    // Data the model stores (velocity modes, shape model): constants by design, with no gradient.
+    if (param == "velocity_basis" || param == "mean_shape" || param == "expression_basis" || param == "pose_spread") continue;
     Real saved = store.values()[i];
     store.values()[i] = saved + eps;
     double plus = loss();

@@ -1,0 +1,325 @@
+// The pose + expression output space (models/shape_model.hpp, ModelConfig::output_space) and the
+// discriminator augmentation (losses/d_augment.hpp): the shape model's algebra, both generators'
+// gradients, generated frames staying inside the reference's shape span for hundreds of frames,
+// checkpoints, and the augmentation applied to real and generated sequences alike.
+#include <Eigen/QR>
+#include <filesystem>
+#include <sstream>
+#include <unistd.h>
+
+#include "data/synth.hpp"
+#include "losses/d_augment.hpp"
+#include "models/animator.hpp"
+#include "models/shape_model.hpp"
+#include "models/trainer.hpp"
+#include "nn/checkpoint.hpp"
+#include "tests/module_check.hpp"
+
+using namespace suhmo;
+using namespace suhmo::ad;
+using models::ModelConfig;
+
+namespace {
+
+std::vector<Track> synthetic_tracks() {
+  data::SynthOptions o;
+  o.clips = 4;
+  o.frames = 120;
+  o.seed = 3;
+  return data::synthesise(o);
+}
+
+std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
+  std::vector<TrackMatrix> f;
+  for (const Track& t : tracks) f.push_back(t.frames);
+  return f;
+}
+
+ModelConfig tiny_pose_expression(models::Variant v) {
+  ModelConfig c;
+  c.variant = v;
+  c.hidden = 6;
+  c.embed = 4;
+  c.embed_d = 4;
+  c.pred_len = 4;
+  c.max_observed = 2;
+  c.min_window = 2;
+  c.spectral_norm_d = false;
+  c.output_space = models::OutputSpace::PoseExpression;
+  c.expression_modes = 3;
+  return c;
+}
+
+models::TrainConfig tiny_training() {
+  models::TrainConfig t;
+  t.batch = 4;
+  t.seed = 9;
+  return t;
+}
+
+/// Residual of x (136) outside the linear span of {S, S⊥, E_k, E_k⊥, 1_x, 1_y}, relative to
+/// |x − centroid|: every e^s R(θ)(S + E c) + t lies in it (R S = cos θ S + sin θ S⊥, with
+/// S⊥ = S rotated by 90°), so a frame of the pose + expression space leaves ~0 outside.
+double outside_shape_span(const Eigen::RowVectorXd& x, const Eigen::RowVectorXd& reference, const Eigen::MatrixXd& basis) {
+  auto perpendicular = [](const Eigen::VectorXd& u) {
+    Eigen::VectorXd p(u.size());
+    for (Eigen::Index i = 0; i < u.size() / 2; ++i) p[2 * i] = -u[2 * i + 1], p[2 * i + 1] = u[2 * i];
+    return p;
+  };
+  const Eigen::Index K = basis.cols();
+  Eigen::MatrixXd span(136, 4 + 2 * K);
+  span.col(0) = reference.transpose();
+  span.col(1) = perpendicular(reference.transpose());
+  for (Eigen::Index k = 0; k < K; ++k) span.col(2 + 2 * k) = basis.col(k), span.col(3 + 2 * k) = perpendicular(basis.col(k));
+  span.col(2 + 2 * K).setZero();
+  span.col(3 + 2 * K).setZero();
+  for (int i = 0; i < 68; ++i) span(2 * i, 2 + 2 * K) = 1, span(2 * i + 1, 3 + 2 * K) = 1;
+  const Eigen::VectorXd y = x.transpose();
+  const Eigen::VectorXd fitted = span * span.colPivHouseholderQr().solve(y);
+  Eigen::VectorXd centred = y;
+  for (int i = 0; i < 68; ++i) centred[2 * i] -= y(Eigen::seq(0, 134, 2)).mean(), centred[2 * i + 1] -= y(Eigen::seq(1, 135, 2)).mean();
+  return (y - fitted).norm() / centred.norm();
+}
+
+}  // namespace
+
+TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact poses and fits", "[models][shape]") {
+  const std::vector<TrackMatrix> tracks = frames_of(synthetic_tracks());
+  const models::ShapeModel m = models::estimate_shape_model(tracks, 6);
+  REQUIRE(m.mean_shape.size() == 136);
+  REQUIRE(m.basis.rows() == 136);
+  REQUIRE(m.basis.cols() == 6);
+  CHECK(std::abs(m.mean_shape.squaredNorm() / 68 - 1) < 1e-9);                       // unit RMS radius
+  CHECK(std::abs(m.mean_shape(Eigen::seq(0, 134, 2)).mean()) < 1e-9);                // centred
+  const Eigen::MatrixXd gram = m.basis.transpose() * m.basis;
+  CHECK((gram - Eigen::MatrixXd(gram.diagonal().asDiagonal())).cwiseAbs().maxCoeff() < 1e-9 * gram.maxCoeff());
+  for (int k = 1; k < 6; ++k) CHECK(gram(k, k) <= gram(k - 1, k - 1) + 1e-15);  // leading first
+  CHECK(m.explained > 0);
+  CHECK(m.log_scale_spread > 0);
+  CHECK(m.angle_spread > 0);
+  CHECK(m.explained <= 1 + 1e-12);
+
+  // pose_of / shape_in_pose_frame / shape_from_pose_frame invert each other.
+  const Eigen::RowVectorXd frame = tracks[1].row(7);
+  const models::ShapePose pose = models::pose_of(frame, m.mean_shape);
+  const Eigen::RowVectorXd unit = models::shape_in_pose_frame(frame, pose);
+  CHECK(std::abs(unit.squaredNorm() / 68 - 1) < 1e-9);
+  CHECK((models::shape_from_pose_frame(unit, pose) - frame).cwiseAbs().maxCoeff() < 1e-9 * frame.cwiseAbs().maxCoeff());
+
+  // A frame made by the decoder is fitted back to its pose and coefficients.
+  Eigen::VectorXd c(6);
+  c << 0.8, -0.5, 0.3, 0.2, -0.1, 0.05;
+  const models::ShapePose truth{std::log(120.0), 0.15, 310, 205};
+  const Eigen::RowVectorXd made = models::shape_from_pose_frame(unit + (m.basis * c).transpose(), truth);
+  const models::PoseExpression fit = models::fit_pose_expression(made, unit, m.basis, 30);
+  INFO("coefficients " << fit.coefficients.transpose() << " vs " << c.transpose());
+  CHECK((fit.coefficients - c).cwiseAbs().maxCoeff() < 1e-6);
+  CHECK(std::abs(fit.pose.angle - truth.angle) < 1e-6);
+  CHECK(std::abs(fit.pose.log_scale - truth.log_scale) < 1e-6);
+  CHECK(outside_shape_span(made, unit, m.basis) < 1e-9);
+  CHECK(outside_shape_span(tracks[2].row(50), unit, m.basis) > 1e-4);  // another frame is not (the check can fail)
+}
+
+TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][models][shape]") {
+  const models::ShapeModel shapes = models::estimate_shape_model(frames_of(synthetic_tracks()), 3);
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    for (int wiring = 0; wiring < 2; ++wiring) {  // bounded coefficients; unbounded with mean reversion and anchor
+      ModelConfig c = tiny_pose_expression(variant);
+      c.expression_bound = wiring == 0 ? 3.0 : 0.0;
+      c.mean_reversion = wiring == 1 ? 0.1 : 0.0;
+      c.anchor_input = wiring == 1;
+      nn::Rng rng(3);
+      auto g = models::make_generator(c, rng);
+      Mat spread(1, 2);
+      spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
+      g->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
+      // Faces in the unit square (the training coordinates), two observed frames.
+      Mat x0(4, 136), x1(4, 136);
+      const std::vector<Track> tracks = synthetic_tracks();
+      for (int b = 0; b < 4; ++b) {
+        data::NormalisedWindow w = data::normalise(tracks[static_cast<std::size_t>(b)].frames.topRows(2));
+        x0.row(b) = w.frames.row(0).cast<Real>();
+        x1.row(b) = w.frames.row(1).cast<Real>();
+      }
+      // The state of the observed frames is fitted to data (a constant), so the frames are
+      // captured, not checked inputs; the weights are what G learns.
+      test::check_module(std::string(models::to_string(variant)) + " pose + expression G", g->params(), {},
+                         [&](const std::vector<Var>&) {
+                           Var a = tape().constant(x0), b = tape().constant(x1);
+                           models::Rollout r = models::rollout(*g, {a, b}, sub(b, a), 3);
+                           std::vector<Var> out(r.positions.begin() + 2, r.positions.end());
+                           out.insert(out.end(), r.reconstruction.begin(), r.reconstruction.end());
+                           return concat_rows(out);
+                         },
+                         200);
+    }
+  }
+}
+
+TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny_pose_expression(variant);
+    c.pred_len = 8;
+    c.spectral_norm_d = true;
+    const std::vector<Track> tracks = synthetic_tracks();
+    models::Trainer trainer(c, tiny_training(), tracks);
+    for (int i = 0; i < 20; ++i) REQUIRE(trainer.step().finite());
+    const Mat mean = trainer.generator().params().find("mean_shape").value();
+    const Mat basis = trainer.generator().params().find("expression_basis").value();
+    CHECK(mean.norm() > 0);
+    CHECK(basis.norm() > 0);
+
+    const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
+    models::AnimatorOptions o;
+    o.samples = 2;
+    const std::vector<TrackMatrix> seqs = models::animate(trainer.generator(), reference, 300, o);
+    const models::ShapePose pose = models::pose_of(reference, mean.cast<double>());
+    const Eigen::RowVectorXd own_shape = models::shape_in_pose_frame(reference, pose);
+    double worst = 0, moved = 0;
+    for (const TrackMatrix& s : seqs) {
+      REQUIRE(s.allFinite());
+      for (Eigen::Index t = 1; t < s.rows(); ++t) {
+        worst = std::max(worst, outside_shape_span(s.row(t), own_shape, basis.cast<double>()));
+        moved = std::max(moved, (s.row(t) - reference).cwiseAbs().maxCoeff());
+      }
+    }
+    INFO(models::to_string(variant) << ": largest share outside the span " << worst << ", largest displacement " << moved << " px");
+    CHECK(worst < 1e-6);
+    CHECK(moved > 0);
+
+    // Saved and loaded (the shape model travels with G), the generator makes the same frames.
+    const std::string path = "/tmp/suhmo_shape_space_" + std::to_string(::getpid()) + ".bin";
+    nn::save_checkpoint(path, trainer.checkpoint());
+    models::LoadedGenerator loaded = models::load_generator(path);
+    std::filesystem::remove(path);
+    CHECK(loaded.config.output_space == models::OutputSpace::PoseExpression);
+    const std::vector<TrackMatrix> again = models::animate(*loaded.generator, reference, 300, o);
+    CHECK((again[0] - seqs[0]).cwiseAbs().maxCoeff() == 0.0);
+    tape().clear();
+  }
+}
+
+TEST_CASE("output space settings: texts from before them load as the paper's, pose + expression round-trips and is validated", "[models][shape]") {
+  ModelConfig paper;
+  std::string old;  // a version 2 text: no output space keys
+  std::istringstream lines(paper.to_text());
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("output_space=", 0) != 0 && line.rfind("expression_", 0) != 0)
+      old += (line.rfind("config_version=", 0) == 0 ? std::string("config_version=2") : line) + "\n";
+  const ModelConfig migrated = ModelConfig::parse(old);
+  CHECK(migrated.output_space == models::OutputSpace::Landmarks);
+  CHECK(migrated.to_text() == paper.to_text());
+  models::TrainConfig train;
+  std::string old_train;
+  std::istringstream train_lines(train.to_text());
+  for (std::string line; std::getline(train_lines, line);)
+    if (line.rfind("d_augment", 0) != 0) old_train += (line.rfind("config_version=", 0) == 0 ? std::string("config_version=2") : line) + "\n";
+  CHECK(models::TrainConfig::parse(old_train).d_augment == 0);
+
+  ModelConfig c = tiny_pose_expression(models::Variant::Rnn);
+  c.expression_bound = 2.5;
+  const ModelConfig back = ModelConfig::parse(c.to_text());
+  CHECK(back.output_space == models::OutputSpace::PoseExpression);
+  CHECK(back.expression_modes == 3);
+  CHECK(back.expression_bound == 2.5);
+  CHECK(back.to_text() == c.to_text());
+  c.velocity_modes = 4;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("velocity_modes"));
+  c.velocity_modes = 0;
+  c.delta = true;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("delta"));
+  c.delta = false;
+  c.expression_modes = 0;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("expression_modes"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Discriminator augmentation
+// ---------------------------------------------------------------------------------------------
+namespace {
+std::vector<Mat> sequence_batch(int frames, int batch, std::mt19937_64& rng) {
+  std::vector<Mat> f;
+  Mat base = test::uniform(batch, 136, rng, 0.3, 0.7);
+  for (int t = 0; t < frames; ++t) f.push_back(base + test::randn(batch, 136, rng, 0.01));
+  return f;
+}
+std::vector<Var> constants(const std::vector<Mat>& m) {
+  std::vector<Var> v;
+  for (const Mat& x : m) v.push_back(tape().constant(x));
+  return v;
+}
+}  // namespace
+
+TEST_CASE("discriminator augmentation: off draws nothing; on, one similarity per pair for all its frames", "[models][augment]") {
+  std::mt19937_64 rng(11);
+  const std::vector<Mat> batch = sequence_batch(5, 6, rng);
+  tape().clear();
+  std::vector<Var> x = constants(batch);
+  data::Rng draws(4);
+  const data::Rng before = draws;
+  losses::Augmented off = losses::augment_for_discriminators(x, {}, draws);
+  CHECK(off.transformed == 0);
+  CHECK(draws == before);
+  for (std::size_t t = 0; t < x.size(); ++t) CHECK(off.positions[t].node() == x[t].node());
+
+  losses::DiscriminatorAugment on;
+  on.probability = 1;
+  losses::Augmented a = losses::augment_for_discriminators(x, on, draws);
+  CHECK(a.transformed == 6);
+  // y_t − y_u = e^s R(θ) (x_t − x_u): for one sequence the ratio of displacement norms is the same
+  // e^s for every pair of frames, and for its partner too; and the sequence did change.
+  for (Index pair = 0; pair < 3; ++pair) {
+    const double ratio = (a.positions[1].val().row(2 * pair) - a.positions[0].val().row(2 * pair)).norm() /
+                         (batch[1].row(2 * pair) - batch[0].row(2 * pair)).norm();
+    for (Index m = 0; m < 2; ++m)
+      for (std::size_t t = 1; t < x.size(); ++t) {
+        const Index row = 2 * pair + m;
+        const double r = (a.positions[t].val().row(row) - a.positions[0].val().row(row)).norm() / (batch[t].row(row) - batch[0].row(row)).norm();
+        CHECK(std::abs(r - ratio) < 1e-9);
+      }
+    const double across = (a.positions[2].val().row(2 * pair) - a.positions[2].val().row(2 * pair + 1)).norm() /
+                          (batch[2].row(2 * pair) - batch[2].row(2 * pair + 1)).norm();
+    CHECK(std::abs(across - ratio) < 1e-9);  // the pair's relation is kept
+    CHECK((a.positions[3].val().row(2 * pair) - batch[3].row(2 * pair)).cwiseAbs().maxCoeff() > 1e-4);
+  }
+  tape().clear();
+}
+
+TEST_CASE("discriminator augmentation passes the gradient check (similarity and noise)", "[gradcheck][models][augment]") {
+  std::mt19937_64 rng(12);
+  losses::DiscriminatorAugment o;
+  o.probability = 0.7;
+  o.noise = 0.01;
+  REQUIRE_GRADCHECK("augment_for_discriminators",
+                    [&](const std::vector<Var>& x) {
+                      data::Rng draws(5);  // the same draws on every evaluation
+                      return concat_rows(losses::augment_for_discriminators(x, o, draws).positions);
+                    },
+                    sequence_batch(3, 4, rng));
+}
+
+TEST_CASE("the trainer augments real and generated sequences alike, in the D and the G step", "[models][augment]") {
+  ModelConfig c = tiny_pose_expression(models::Variant::Rnn);
+  c.output_space = models::OutputSpace::Landmarks;
+  for (double p : {0.0, 1.0, 0.5}) {
+    models::TrainConfig t = tiny_training();
+    t.batch = 8;
+    t.d_augment = p;
+    t.d_augment_noise = p > 0 ? 0.002 : 0.0;
+    models::Trainer trainer(c, t, synthetic_tracks());
+    long real = 0, fake = 0, g = 0;
+    const int steps = 40;
+    for (int i = 0; i < steps; ++i) {
+      const models::StepStats s = trainer.step();
+      REQUIRE(s.finite());
+      real += s.augmented_real, fake += s.augmented_fake, g += s.augmented_g;
+    }
+    const double sequences = steps * t.batch;
+    INFO("p " << p << ": real " << real << ", generated (D step) " << fake << ", generated (G step) " << g << " of " << sequences);
+    if (p == 0.0) CHECK(real + fake + g == 0);
+    if (p == 1.0) CHECK((real == sequences && fake == sequences && g == sequences));
+    if (p == 0.5) {  // each of the three is a Binomial(160 pairs, 0.5) count of pairs: 2 x (80 +- 19 at 3 sd)
+      for (long n : {real, fake, g}) CHECK(std::abs(n / sequences - 0.5) < 0.12);
+    }
+  }
+}
