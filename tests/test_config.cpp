@@ -18,8 +18,10 @@ namespace {
 
 /// The text with `key`'s line replaced by `key=value` (or removed when value is empty).
 std::string with(std::string text, const std::string& key, const std::string& value) {
-  const std::size_t at = text.find(key + "=");
-  REQUIRE(at != std::string::npos);
+  // At a line's start: "augment=" must not find "d_augment=".
+  const std::size_t line = text.rfind(key + "=", 0) == 0 ? 0 : text.find("\n" + key + "=");
+  REQUIRE(line != std::string::npos);
+  const std::size_t at = line == 0 && text.rfind(key + "=", 0) == 0 ? 0 : line + 1;
   const std::size_t end = text.find('\n', at);
   text.replace(at, end + 1 - at, value.empty() ? "" : key + "=" + value + "\n");
   return text;
