@@ -18,7 +18,7 @@ set -euo pipefail
 cd "${1:-$(dirname "$0")/..}"
 
 declare -A allowed=(
-  [io]="" [autograd]="" [nn]="autograd io" [losses]="autograd nn" [models]="autograd nn losses data io"
+  [io]="" [autograd]="" [nn]="autograd io" [losses]="autograd nn data" [models]="autograd nn losses data io"
   [data]="io" [raster]="data" [media]="raster data io" [metrics]="raster data io"
   [bench]="autograd nn models losses data io"
   [apps]="io autograd nn losses models data raster media metrics bench"

@@ -86,7 +86,7 @@ TEST_CASE("config texts: validation names the setting, ranges and rules between 
 
 TEST_CASE("config texts: versions and the migration of version 1", "[config]") {
   const std::string model = ModelConfig{}.to_text(), train = TrainConfig{}.to_text();
-  CHECK_THROWS_WITH(ModelConfig::parse(with(model, "config_version", "4")), Catch::Contains("newer suhmo"));
+  CHECK_THROWS_WITH(ModelConfig::parse(with(model, "config_version", std::to_string(models::kConfigVersion + 1))), Catch::Contains("newer suhmo"));
   CHECK_THROWS_WITH(ModelConfig::parse(with(model, "config_version", "two")), Catch::Contains("config_version"));
   // A version 1 text without the settings added during version 1 reads as the code of the time ran.
   std::string old_model = with(model, "config_version", "");
