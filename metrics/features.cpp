@@ -90,6 +90,56 @@ Eigen::MatrixXd motion_window_features(const std::vector<TrackMatrix>& windows, 
   return out;
 }
 
+Eigen::MatrixXd velocity_window_features(const std::vector<TrackMatrix>& windows, int tau) {
+  if (tau < 2) throw std::invalid_argument("velocity_window_features: tau must be >= 2");
+  const Eigen::Index width = static_cast<Eigen::Index>(tau - 1) * kFrameDim;
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(windows.size()), width);
+  for (std::size_t i = 0; i < windows.size(); ++i) {
+    if (windows[i].rows() != tau) throw std::invalid_argument("velocity_window_features: window length != tau");
+    const TrackMatrix w = normalize_by_first_frame(windows[i]);
+    const TrackMatrix velocity = w.bottomRows(tau - 1) - w.topRows(tau - 1);
+    out.row(static_cast<Eigen::Index>(i)) = Eigen::Map<const Eigen::RowVectorXd>(velocity.data(), width);
+  }
+  return out;
+}
+
+Eigen::MatrixXd motion_energy_features(const std::vector<TrackMatrix>& windows, int tau) {
+  if (tau < 3) throw std::invalid_argument("motion_energy_features: tau must be >= 3");
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(windows.size()), 2);
+  for (std::size_t i = 0; i < windows.size(); ++i) {
+    if (windows[i].rows() != tau) throw std::invalid_argument("motion_energy_features: window length != tau");
+    const TrackMatrix w = normalize_by_first_frame(windows[i]);
+    const TrackMatrix velocity = w.bottomRows(tau - 1) - w.topRows(tau - 1);
+    const TrackMatrix acceleration = velocity.bottomRows(tau - 2) - velocity.topRows(tau - 2);
+    // Squared norms summed over coordinates, averaged over (frames x points): per-point RMS.
+    const auto row = static_cast<Eigen::Index>(i);
+    out(row, 0) = std::sqrt(velocity.squaredNorm() / static_cast<double>((tau - 1) * kNumLandmarks));
+    out(row, 1) = std::sqrt(acceleration.squaredNorm() / static_cast<double>((tau - 2) * kNumLandmarks));
+  }
+  return out;
+}
+
+KernelMotionSpace KernelMotionSpace::fit(const std::vector<TrackMatrix>& train_windows, int tau, int components) {
+  KernelMotionSpace s;
+  s.tau_ = tau;
+  s.velocity_pca_ = Pca::fit(velocity_window_features(train_windows, tau), {components, 0});
+  s.score_sd_ = s.velocity_pca_.eigenvalues().cwiseMax(1e-300).cwiseSqrt().transpose();
+  const Eigen::MatrixXd energy = motion_energy_features(train_windows, tau);
+  s.energy_mean_ = energy.colwise().mean();
+  s.energy_sd_ = ((energy.rowwise() - s.energy_mean_).colwise().squaredNorm() / static_cast<double>(energy.rows() - 1))
+                     .cwiseSqrt()
+                     .cwiseMax(1e-300);
+  return s;
+}
+
+Eigen::MatrixXd KernelMotionSpace::embed(const std::vector<TrackMatrix>& windows) const {
+  const Eigen::Index k = velocity_pca_.components();
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(windows.size()), k + 2);
+  out.leftCols(k) = velocity_pca_.project(velocity_window_features(windows, tau_)).array().rowwise() / score_sd_.array();
+  out.rightCols(2) = (motion_energy_features(windows, tau_).rowwise() - energy_mean_).array().rowwise() / energy_sd_.array();
+  return out;
+}
+
 std::vector<int> motion_feature_blocks(int tau) { return {(tau - 1) * kFrameDim, (tau - 1) * kFrameDim}; }
 
 FeatureSpace FeatureSpace::fit(const Eigen::MatrixXd& train_raw, const std::vector<int>& block_sizes,

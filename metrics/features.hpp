@@ -46,6 +46,42 @@ Eigen::MatrixXd frame_features(const std::vector<TrackMatrix>& seqs);
 Eigen::MatrixXd motion_window_features(const std::vector<TrackMatrix>& windows, int tau);
 std::vector<int> motion_feature_blocks(int tau);
 
+/// Velocities alone: the first half of motion_window_features, N x (tau-1) 136.
+Eigen::MatrixXd velocity_window_features(const std::vector<TrackMatrix>& windows, int tau);
+
+/// Two magnitudes per window, normalised by the first frame: the RMS per-point velocity
+/// sqrt(mean_t,p ||x_t,p - x_{t-1},p||²) and the RMS per-point acceleration
+/// sqrt(mean_t,p ||x_{t+1},p - 2 x_t,p + x_{t-1},p||²), N x 2 (tau >= 3).
+Eigen::MatrixXd motion_energy_features(const std::vector<TrackMatrix>& windows, int tau);
+
+/// The embedding behind KMD_tau: [whitened PCA scores of the velocities | standardised speed and
+/// acceleration energy], every coordinate at unit variance on train windows.
+///  - Velocities only, no displacements from the first frame: the displacement over a window
+///    (where the head ends up) is the sum of its velocities, but as a block of its own it owns
+///    the kernel, and the train and test clips differ in how far heads travel at the same speed,
+///    so still or slowed motion would look closer to test than real train motion does.
+///  - Whitened (each kept component divided by its own train standard deviation): the cubic
+///    kernel weighs raw scores by their scale, so without it the first few components decide.
+///  - The two energies: white noise and jitter spread over thousands of velocity directions and
+///    barely touch the leading components, but they multiply the acceleration energy of smooth
+///    real motion; a still or slowed face has a speed far below the real one.
+/// Standardised with train means and standard deviations, so a zero coordinate is "like an
+/// average train window".
+class KernelMotionSpace {
+ public:
+  KernelMotionSpace() = default;
+  static KernelMotionSpace fit(const std::vector<TrackMatrix>& train_windows, int tau, int components);
+  /// N x (components + 2) for windows of exactly tau frames.
+  Eigen::MatrixXd embed(const std::vector<TrackMatrix>& windows) const;
+  int tau() const { return tau_; }
+
+ private:
+  int tau_ = 0;
+  Pca velocity_pca_;
+  Eigen::RowVectorXd score_sd_;
+  Eigen::RowVectorXd energy_mean_, energy_sd_;
+};
+
 /// The embedding shared by all metrics: per-block weights, then PCA, then one global unit.
 ///  - Blocks (e.g. velocities vs displacements) are weighted to equal total variance on the training
 ///    features, otherwise the displacements, which accumulate over the window, would own every

@@ -36,8 +36,10 @@ MetricSuite MetricSuite::fit(const std::vector<TrackMatrix>& real_train, const S
   s.fld_space_ = FeatureSpace::fit(frame_features(real_train), {kFrameDim}, config.fld_components);
   for (int tau : config.fmd_taus) {
     const auto windows = cut_windows(real_train, tau, tau);
-    s.fmd_.push_back({tau, FeatureSpace::fit(motion_window_features(windows, tau), motion_feature_blocks(tau),
-                                             config.window_components)});
+    s.fmd_.push_back({tau,
+                      FeatureSpace::fit(motion_window_features(windows, tau), motion_feature_blocks(tau),
+                                        config.window_components),
+                      KernelMotionSpace::fit(windows, tau, config.kmd_components)});
   }
   const int len = config.tfmd_length;
   const auto map_windows = cut_windows(real_train, len, evaluation_stride(len));
@@ -63,8 +65,7 @@ KmdScore MetricSuite::kmd(const std::vector<TrackMatrix>& real, const std::vecto
     KmdScore k;
     k.tau = tau;
     if (real_w.size() < kMinWindows || gen_w.size() < kMinWindows) return k;
-    k.result = kernel_distance(m.space.embed(motion_window_features(real_w, tau)),
-                               m.space.embed(motion_window_features(gen_w, tau)), config_.kernel);
+    k.result = kernel_distance(m.kernel_space.embed(real_w), m.kernel_space.embed(gen_w), config_.kernel);
     k.windows = static_cast<long>(gen_w.size());
     return k;
   }

@@ -40,6 +40,8 @@ struct SuiteConfig {
   // distance has no dimension-dependent bias, so more (overlapping) windows only lower its error.
   int kmd_stride_divisor = 4;
   int kmd_max_windows = 2000;           // per set, evenly spread (kernel matrices are windows²)
+  // Whitened velocity components of the KMD embedding (KernelMotionSpace), plus its 2 energies.
+  int kmd_components = 16;
   KernelOptions kernel;
   PlausibilityOptions plausibility;
 };
@@ -116,7 +118,8 @@ class MetricSuite {
  private:
   struct WindowMetric {
     int tau;
-    FeatureSpace space;
+    FeatureSpace space;               // FMD_tau
+    KernelMotionSpace kernel_space;   // KMD_tau
   };
 
   FrechetResult fld_against(const GaussianStats& real_frames, const std::vector<TrackMatrix>& generated) const;
