@@ -1,7 +1,10 @@
 // Landmark normalisation, window cutting and the FLD / FMD raw features (see features.hpp).
 #include "metrics/features.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <tuple>
+#include <utility>
 #include <numeric>
 #include <stdexcept>
 
@@ -119,24 +122,61 @@ Eigen::MatrixXd motion_energy_features(const std::vector<TrackMatrix>& windows, 
   return out;
 }
 
-KernelMotionSpace KernelMotionSpace::fit(const std::vector<TrackMatrix>& train_windows, int tau, int components) {
+namespace {
+
+double median_of(Eigen::VectorXd v) {
+  std::sort(v.data(), v.data() + v.size());
+  const Eigen::Index n = v.size();
+  return n % 2 ? v(n / 2) : 0.5 * (v(n / 2 - 1) + v(n / 2));
+}
+
+// Column means and (n - 1) standard deviations, the latter kept away from zero.
+std::pair<Eigen::RowVectorXd, Eigen::RowVectorXd> column_moments(const Eigen::MatrixXd& x) {
+  const Eigen::RowVectorXd mean = x.colwise().mean();
+  const Eigen::RowVectorXd sd =
+      ((x.rowwise() - mean).colwise().squaredNorm() / static_cast<double>(std::max<Eigen::Index>(1, x.rows() - 1)))
+          .cwiseSqrt()
+          .cwiseMax(1e-12);
+  return {mean, sd};
+}
+
+}  // namespace
+
+Eigen::MatrixXd KernelMotionSpace::form(const std::vector<TrackMatrix>& windows, const Eigen::MatrixXd& energy) const {
+  Eigen::MatrixXd velocity = velocity_window_features(windows, tau_);
+  for (Eigen::Index i = 0; i < velocity.rows(); ++i) {
+    if (energy(i, 0) < energy_floor_(0)) velocity.row(i).setZero();  // still: no form
+    else velocity.row(i) /= energy(i, 0);
+  }
+  return velocity;
+}
+
+Eigen::MatrixXd KernelMotionSpace::log_energy(const Eigen::MatrixXd& energy) const {
+  Eigen::MatrixXd out(energy.rows(), energy.cols());
+  for (Eigen::Index c = 0; c < energy.cols(); ++c) out.col(c) = energy.col(c).array().max(energy_floor_(c)).log().matrix();
+  return out;
+}
+
+KernelMotionSpace KernelMotionSpace::fit(const std::vector<TrackMatrix>& train_windows, int tau, int components,
+                                         double still_fraction) {
+  if (train_windows.size() < 2) throw std::invalid_argument("KernelMotionSpace::fit: needs at least 2 train windows");
   KernelMotionSpace s;
   s.tau_ = tau;
-  s.velocity_pca_ = Pca::fit(velocity_window_features(train_windows, tau), {components, 0});
-  s.score_sd_ = s.velocity_pca_.eigenvalues().cwiseMax(1e-300).cwiseSqrt().transpose();
   const Eigen::MatrixXd energy = motion_energy_features(train_windows, tau);
-  s.energy_mean_ = energy.colwise().mean();
-  s.energy_sd_ = ((energy.rowwise() - s.energy_mean_).colwise().squaredNorm() / static_cast<double>(energy.rows() - 1))
-                     .cwiseSqrt()
-                     .cwiseMax(1e-300);
+  s.energy_floor_.resize(2);
+  for (int c = 0; c < 2; ++c) s.energy_floor_(c) = std::max(1e-12, still_fraction * median_of(energy.col(c)));
+  s.form_pca_ = Pca::fit(s.form(train_windows, energy), {components, 0});
+  s.form_sd_ = s.form_pca_.eigenvalues().cwiseMax(1e-24).cwiseSqrt().transpose();
+  std::tie(s.log_energy_mean_, s.log_energy_sd_) = column_moments(s.log_energy(energy));
   return s;
 }
 
 Eigen::MatrixXd KernelMotionSpace::embed(const std::vector<TrackMatrix>& windows) const {
-  const Eigen::Index k = velocity_pca_.components();
+  const Eigen::MatrixXd energy = motion_energy_features(windows, tau_);
+  const Eigen::Index k = form_pca_.components();
   Eigen::MatrixXd out(static_cast<Eigen::Index>(windows.size()), k + 2);
-  out.leftCols(k) = velocity_pca_.project(velocity_window_features(windows, tau_)).array().rowwise() / score_sd_.array();
-  out.rightCols(2) = (motion_energy_features(windows, tau_).rowwise() - energy_mean_).array().rowwise() / energy_sd_.array();
+  out.leftCols(k) = form_pca_.project(form(windows, energy)).array().rowwise() / form_sd_.array();
+  out.rightCols(2) = (log_energy(energy).rowwise() - log_energy_mean_).array().rowwise() / log_energy_sd_.array();
   return out;
 }
 

@@ -54,32 +54,42 @@ Eigen::MatrixXd velocity_window_features(const std::vector<TrackMatrix>& windows
 /// sqrt(mean_t,p ||x_{t+1},p - 2 x_t,p + x_{t-1},p||²), N x 2 (tau >= 3).
 Eigen::MatrixXd motion_energy_features(const std::vector<TrackMatrix>& windows, int tau);
 
-/// The embedding behind KMD_tau: [whitened PCA scores of the velocities | standardised speed and
-/// acceleration energy], every coordinate at unit variance on train windows.
-///  - Velocities only, no displacements from the first frame: the displacement over a window
-///    (where the head ends up) is the sum of its velocities, but as a block of its own it owns
-///    the kernel, and the train and test clips differ in how far heads travel at the same speed,
-///    so still or slowed motion would look closer to test than real train motion does.
-///  - Whitened (each kept component divided by its own train standard deviation): the cubic
-///    kernel weighs raw scores by their scale, so without it the first few components decide.
-///  - The two energies: white noise and jitter spread over thousands of velocity directions and
-///    barely touch the leading components, but they multiply the acceleration energy of smooth
-///    real motion; a still or slowed face has a speed far below the real one.
-/// Standardised with train means and standard deviations, so a zero coordinate is "like an
-/// average train window".
+/// The embedding behind KMD_tau: the form of the motion and its amplitude, apart.
+///   [whitened PCA scores of the velocities divided by the window's RMS speed |
+///    log RMS speed, log RMS acceleration, standardised]
+/// every coordinate at zero mean and unit variance on train windows.
+///  - Velocities only, no displacements from the first frame: the train and test clips differ in
+///    how far heads travel over a window at the same per-frame speed, and a displacement block
+///    lets still or slowed motion look closer to test than real train motion does.
+///  - Form divided by amplitude: the splits differ most in how much heads move, not in how;
+///    dividing by the window's own RMS speed keeps the pattern (coherent head and face motion vs
+///    incoherent noise) and leaves the amplitude to the two energies.
+///  - Whitened scores (each component divided by its train standard deviation): the cubic kernel
+///    weighs raw scores by their scale, so otherwise the first few components decide alone.
+///  - Energies on a log scale: they are scale quantities (0.5x and 2x speed are equally wrong),
+///    and white noise or jitter, which spreads over thousands of velocity directions and barely
+///    touches the leading components, multiplies the acceleration energy of smooth motion.
+///  - A window counts as still below `still_fraction` of the train median of each energy (the
+///    fraction the static share uses): the energies are floored there and the form of a still
+///    window is zero, so a still face is one finite point, not log(0).
 class KernelMotionSpace {
  public:
   KernelMotionSpace() = default;
-  static KernelMotionSpace fit(const std::vector<TrackMatrix>& train_windows, int tau, int components);
+  static KernelMotionSpace fit(const std::vector<TrackMatrix>& train_windows, int tau, int components,
+                               double still_fraction = 0.1);
   /// N x (components + 2) for windows of exactly tau frames.
   Eigen::MatrixXd embed(const std::vector<TrackMatrix>& windows) const;
   int tau() const { return tau_; }
 
  private:
+  Eigen::MatrixXd form(const std::vector<TrackMatrix>& windows, const Eigen::MatrixXd& energy) const;
+  Eigen::MatrixXd log_energy(const Eigen::MatrixXd& energy) const;
+
   int tau_ = 0;
-  Pca velocity_pca_;
-  Eigen::RowVectorXd score_sd_;
-  Eigen::RowVectorXd energy_mean_, energy_sd_;
+  Eigen::RowVectorXd energy_floor_;       // speed, acceleration
+  Pca form_pca_;
+  Eigen::RowVectorXd form_sd_;
+  Eigen::RowVectorXd log_energy_mean_, log_energy_sd_;
 };
 
 /// The embedding shared by all metrics: per-block weights, then PCA, then one global unit.

@@ -39,7 +39,7 @@ MetricSuite MetricSuite::fit(const std::vector<TrackMatrix>& real_train, const S
     s.fmd_.push_back({tau,
                       FeatureSpace::fit(motion_window_features(windows, tau), motion_feature_blocks(tau),
                                         config.window_components),
-                      KernelMotionSpace::fit(windows, tau, config.kmd_components)});
+                      KernelMotionSpace::fit(windows, tau, config.kmd_components, config.static_fraction)});
   }
   const int len = config.tfmd_length;
   const auto map_windows = cut_windows(real_train, len, evaluation_stride(len));
