@@ -2,13 +2,13 @@
 // transformation of real *train* sequences, scored against real *test* sequences with a suite
 // fitted on train, so it differs from the "real" row only by the transformation:
 //   real      the train windows themselves (the floor: different identities, same kind of motion)
-//   static    first frame repeated                  -> caught by FMD, t-FMD, static share
+//   static    first frame repeated                  -> caught by FMD, KMD, t-FMD, static share
 //   noise     random walk of i.i.d. Gaussian point velocities at the real mean speed
-//                                                   -> caught by FMD and by FLD drift
+//                                                   -> caught by FMD, KMD and by FLD drift
 //   reversed  time-reversed real motion             -> only FLD-neutral; nothing is asserted
 //   doubled   every 2nd frame (twice the speed)     -> caught by FMD/KMD and the speed ratio
 //   slowed    0.5x speed, linear interpolation      -> caught by FMD/KMD and the speed ratio
-//   jittered  real + white noise at the real speed  -> caught by KMD_10, the speed ratio (~1.4)
+//   jittered  real + white noise at the real speed  -> caught by KMD (acceleration energy), the speed ratio (~1.5)
 //   drifting  real + a random walk in the PCA space of aligned train shapes
 //                                                   -> caught by the implausible share and its drift
 //   frozen    real for 10 frames, then still        -> caught by FMD/KMD and the static share

@@ -321,8 +321,9 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
        "    \"speed_ratio\": \"mean landmark speed generated / real\",\n"
        "    \"static_share\": \"share of sequences whose mean speed is below 10% of the real median\",\n"
        "    \"diversity\": \"mean pairwise distance of samples from one reference, and the real windows' spread\",\n"
-       "    \"KMD_tau\": \"Kernel Motion Distance: 100 x unbiased MMD^2 (KID construction, cubic polynomial kernel) on the FMD_tau "
-       "features; every sample of every reference against every real test window (stride tau/4); KMD_tau_se its standard error\",\n"
+       "    \"KMD_tau\": \"Kernel Motion Distance: 100 x unbiased MMD^2 (KID construction, cubic polynomial kernel, d = 18) on tau-frame "
+       "windows: 16 whitened PCA scores of the velocities divided by the window's RMS speed, plus standardised log RMS speed "
+       "and log RMS acceleration; every sample of every reference against every real test window (stride tau/4); KMD_tau_se its standard error\",\n"
        "    \"implausible_share\": \"share of generated frames whose Procrustes-aligned shape is farther from every real train shape "
        "than the 95th percentile of real test frames (real test = 0.05)\",\n"
        "    \"drift\": \"FLD (sample 0) and implausible share (all samples) per 40-frame block of long generations\"\n  },\n";

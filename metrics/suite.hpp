@@ -5,8 +5,10 @@
 //   FMD_tau    dynamics at scale tau in {10, 20, 40} (analogue of FVD_tau): motion windows.
 //   t-FMD_40   motion maps of 40-frame windows (analogue of t-FID).
 // Each is a Fréchet distance between Gaussians fitted to PCA scores (FeatureSpace) of the two sets.
-//   KMD_tau    the same embedded motion features as FMD_tau, compared with the unbiased kernel
-//              distance of KID (kernel.hpp) instead: no small-sample bias, reported with an error.
+//   KMD_tau    tau-frame windows in their own embedding (KernelMotionSpace: form of the velocities
+//              and log speed / acceleration energy, all whitened on train), compared with the
+//              unbiased kernel distance of KID (kernel.hpp): no small-sample bias, reported with an
+//              error, and every degenerate motion anchor at >= 3x real (docs/metrics.md).
 //   implausible share  frames whose shape is far from every real train face (plausibility.hpp).
 // These are NOT the paper's FID/FVD/t-FID (no InceptionV3/I3D here) and their numbers are not
 // comparable to Table 1; compare them with the anchors (anchors.hpp) instead.

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <random>
 
 #include "data/dataset.hpp"
 #include "metrics/anchors.hpp"
@@ -120,21 +121,25 @@ double kmd(const AnchorRow& r, int tau) {
   throw std::runtime_error("no KMD_" + std::to_string(tau));
 }
 
-// The ordering the metrics keep on the real test split (docs/metrics.md has every number and
-// explains the anchors that KMD_40 / FMD_40 do not rank above real: slowed and frozen motion
-// is closer to the test split's small displacements than real train motion is, jitter lives
-// outside the 16 kept components, and shape drift is not motion; the speed ratio, static share
-// and implausible share catch those).
-TEST_CASE("anchors: KMD_40 and FMD_40 rank real below static, noise and doubled; plausibility catches drift and noise",
+// The ordering the metrics keep on the real test split (docs/metrics.md has every number).
+// KMD_40 puts every degenerate motion anchor at 3x real or more (measured: doubled 3.8x, noise
+// 4.1x, jittered 7.1x, slowed 28x, frozen 28x, static 256x). The drifting anchor changes the face
+// shape, not the motion, so no motion metric ranks it (KMD_40 0.6x): the implausible share does.
+// FMD_40 is the paper's analogue and keeps its weaker ordering (slowed and jittered fool it).
+TEST_CASE("anchors: KMD_40 ranks every degenerate motion 3x above real; plausibility catches drift and noise",
           "[metrics][slow]") {
   if (skip_without_data()) return;
   const AnchorRow& real = anchor("real");
+  for (const char* name : {"static", "noise", "doubled", "slowed", "jittered", "frozen"}) {
+    INFO(name << ": KMD_40 " << kmd(anchor(name), 40) << " vs real " << kmd(real, 40));
+    CHECK(kmd(anchor(name), 40) > 3 * kmd(real, 40));
+    CHECK(kmd(anchor(name), 40) - 3 * kmd(real, 40) > 2 * anchor(name).report.kmd.back().result.se);
+  }
   for (const char* name : {"static", "noise", "doubled"}) {
-    INFO(name << ": KMD_40 " << kmd(anchor(name), 40) << " vs real " << kmd(real, 40) << ", FMD_40 " << fmd(anchor(name), 40)
-              << " vs " << fmd(real, 40));
-    CHECK(kmd(anchor(name), 40) > kmd(real, 40));
+    INFO(name << ": FMD_40 " << fmd(anchor(name), 40) << " vs " << fmd(real, 40));
     CHECK(fmd(anchor(name), 40) > 1.5 * fmd(real, 40));
   }
+  CHECK(kmd(anchor("reversed"), 40) < 2 * kmd(real, 40));  // real motion played backwards is still real-like
   CHECK(fmd(anchor("frozen"), 40) > fmd(real, 40));
   CHECK(anchor("slowed").report.speed_ratio < 0.6);
   CHECK(anchor("jittered").report.speed_ratio > 1.3);
@@ -163,4 +168,38 @@ TEST_CASE("anchors: slowed, jittered and frozen transformations", "[metrics][anc
 TEST_CASE("anchors: reversed motion has exactly the real frames", "[metrics][slow]") {
   if (skip_without_data()) return;
   CHECK(anchor("reversed").report.fld.distance == Approx(anchor("real").report.fld.distance).epsilon(1e-9));
+}
+
+TEST_CASE("kernel motion space: form is amplitude-free, still windows are finite, train is standardised", "[metrics][anchors]") {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> z(0.0, 1.0);
+  // Smooth random motions around a face-like frame (points on a circle).
+  TrackMatrix base(1, kFrameDim);
+  for (int p = 0; p < kNumLandmarks; ++p) base(0, 2 * p) = std::cos(p), base(0, 2 * p + 1) = std::sin(p);
+  std::vector<TrackMatrix> train;
+  for (int k = 0; k < 60; ++k) {
+    TrackMatrix w = base.replicate(10, 1);
+    const double vx = 0.01 * z(rng), vy = 0.01 * z(rng), s = 1 + 0.5 * std::abs(z(rng));
+    for (int t = 0; t < 10; ++t)
+      for (int p = 0; p < kNumLandmarks; ++p) {
+        w(t, 2 * p) += s * t * vx + 0.001 * z(rng);
+        w(t, 2 * p + 1) += s * t * vy + 0.001 * z(rng);
+      }
+    train.push_back(w);
+  }
+  const KernelMotionSpace space = KernelMotionSpace::fit(train, 10, 4);
+  const Eigen::MatrixXd e = space.embed(train);
+  REQUIRE(e.cols() == 6);
+  CHECK(e.colwise().mean().cwiseAbs().maxCoeff() < 1e-9);
+  for (Eigen::Index c = 0; c < e.cols(); ++c)
+    CHECK((e.col(c).array() - e.col(c).mean()).square().sum() / (e.rows() - 1) == Approx(1.0).epsilon(1e-6));
+  // Twice the motion: the same form (first 4 coordinates), a larger log speed.
+  TrackMatrix faster = train[0];
+  for (int t = 0; t < 10; ++t) faster.row(t) = train[0].row(0) + 2 * (train[0].row(t) - train[0].row(0));
+  const Eigen::MatrixXd both = space.embed({train[0], faster});
+  CHECK((both.row(0).head(4) - both.row(1).head(4)).norm() < 1e-9);
+  CHECK(both(1, 4) > both(0, 4));
+  const Eigen::MatrixXd still = space.embed({base.replicate(10, 1)});
+  CHECK(still.allFinite());
+  CHECK(still(0, 4) < e.col(4).minCoeff());
 }
