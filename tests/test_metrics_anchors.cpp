@@ -18,14 +18,6 @@ using namespace suhmo::metrics;
 
 namespace {
 
-// Without the real data nothing can be measured: warn and pass.
-bool skip_without_data() {
-  if (suhmo::testing::have_real_landmarks()) return false;
-  WARN("real landmark data not found at " << suhmo::testing::real_landmarks_dir() << "; skipping");
-  SUCCEED();
-  return true;
-}
-
 std::vector<TrackMatrix> split(const std::string& name) { return suhmo::testing::real_split(name); }
 
 // Computed once for all [slow] cases of this file.
@@ -55,7 +47,7 @@ const std::vector<int> kTaus{10, 20, 40};
 }  // namespace
 
 TEST_CASE("anchors: static vs real on FMD_20 and t-FMD (reduced suite)", "[metrics]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   SuiteConfig cfg;
   cfg.fmd_taus = {20};
   const auto train = split("train");
@@ -73,7 +65,7 @@ TEST_CASE("anchors: static vs real on FMD_20 and t-FMD (reduced suite)", "[metri
 }
 
 TEST_CASE("anchors: real train vs real test scores best on the dynamics metrics", "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const AnchorRow& real = anchor("real");
   for (const char* name : {"static", "noise", "doubled"})
     for (int tau : kTaus) CHECK(fmd(anchor(name), tau) > 1.5 * fmd(real, tau));
@@ -85,7 +77,7 @@ TEST_CASE("anchors: real train vs real test scores best on the dynamics metrics"
 }
 
 TEST_CASE("anchors: static is caught by FMD, t-FMD and the static share", "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const AnchorRow& real = anchor("real");
   const AnchorRow& still = anchor("static");
   for (int tau : kTaus) CHECK(fmd(still, tau) > 3 * fmd(real, tau));
@@ -95,7 +87,7 @@ TEST_CASE("anchors: static is caught by FMD, t-FMD and the static share", "[metr
 }
 
 TEST_CASE("anchors: noise velocities are caught by FMD and FLD drift", "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const AnchorRow& real = anchor("real");
   const AnchorRow& noise = anchor("noise");
   for (int tau : kTaus) CHECK(fmd(noise, tau) > 2 * fmd(real, tau));
@@ -107,7 +99,7 @@ TEST_CASE("anchors: noise velocities are caught by FMD and FLD drift", "[metrics
 }
 
 TEST_CASE("anchors: doubled speed is caught by FMD and the speed ratio", "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const AnchorRow& real = anchor("real");
   const AnchorRow& doubled = anchor("doubled");
   CHECK(fmd(doubled, 10) > 3 * fmd(real, 10));
@@ -128,7 +120,7 @@ double kmd(const AnchorRow& r, int tau) {
 // FMD_40 is the paper's analogue and keeps its weaker ordering (slowed and jittered fool it).
 TEST_CASE("anchors: KMD_40 ranks every degenerate motion 3x above real; plausibility catches drift and noise",
           "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const AnchorRow& real = anchor("real");
   for (const char* name : {"static", "noise", "doubled", "slowed", "jittered", "frozen"}) {
     const double se = anchor(name).report.kmd.back().result.se;
@@ -168,7 +160,7 @@ TEST_CASE("anchors: slowed, jittered and frozen transformations", "[metrics][anc
 }
 
 TEST_CASE("anchors: reversed motion has exactly the real frames", "[metrics][slow]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   CHECK(anchor("reversed").report.fld.distance == Approx(anchor("real").report.fld.distance).epsilon(1e-9));
 }
 

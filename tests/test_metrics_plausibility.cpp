@@ -17,13 +17,6 @@ using namespace suhmo::metrics;
 
 namespace {
 
-bool skip_without_data() {
-  if (suhmo::testing::have_real_landmarks()) return false;
-  WARN("real landmark data not found at " << suhmo::testing::real_landmarks_dir() << "; skipping");
-  SUCCEED();
-  return true;
-}
-
 struct Real {
   std::vector<TrackMatrix> train, test;
   PlausibilityModel model;
@@ -84,7 +77,7 @@ TEST_CASE("plausibility: alignment removes translation, scale and rotation, not 
 }
 
 TEST_CASE("plausibility: real test frames score 5 %, mirrored ones about the same", "[metrics][plausibility]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const Real& r = real();
   CHECK(r.model.bank_size() == 6000);
   CHECK(r.model.implausible_share(r.test) == Approx(0.05).margin(0.005));
@@ -98,7 +91,7 @@ TEST_CASE("plausibility: real test frames score 5 %, mirrored ones about the sam
 }
 
 TEST_CASE("plausibility: deformed faces score near 1", "[metrics][plausibility]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const Real& r = real();
   // The mouth (48-67) moved so that its centre sits on the lower nose (31-35).
   const auto mouth_in_nose = each_frame(r.test, [](auto row) {

@@ -17,13 +17,6 @@ using namespace suhmo::metrics;
 
 namespace {
 
-bool skip_without_data() {
-  if (suhmo::testing::have_real_landmarks()) return false;
-  WARN("real landmark data not found at " << suhmo::testing::real_landmarks_dir() << "; skipping");
-  SUCCEED();
-  return true;
-}
-
 struct Fixture {
   std::vector<TrackMatrix> train, validation;
   ValidationScorer scorer;
@@ -86,7 +79,7 @@ GenerateFn random_walk(double speed) {
 }  // namespace
 
 TEST_CASE("validation scorer: real motion is admitted and beats static and random-walk generators", "[metrics][validation]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();
   CHECK(f.scorer.references().size() == 24);
   const ValidationScore good = f.scorer.score(real_motion(f.validation));
@@ -119,7 +112,7 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
 }
 
 TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {
-  if (skip_without_data()) return;
+  if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();
   ValidationScore s;
   s.kmd40.value = 2.0;

@@ -13,6 +13,7 @@
 #include "models/trainer.hpp"
 #include "tests/module_check.hpp"
 #include "tests/temp_dir.hpp"
+#include "tests/tiny_model.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
@@ -20,18 +21,7 @@ using models::ModelConfig;
 
 namespace {
 
-ModelConfig tiny(models::Variant v) {
-  ModelConfig c;
-  c.variant = v;
-  c.hidden = 6;
-  c.embed = 4;
-  c.embed_d = 4;
-  c.pred_len = 4;
-  c.max_observed = 2;
-  c.min_window = 2;
-  c.spectral_norm_d = false;  // the power iteration moves u on every training forward
-  return c;
-}
+ModelConfig tiny(models::Variant v) { return suhmo::testing::tiny_model_config(v); }
 
 /// Positions of a small batch (B,136) per frame, near a face in the unit square.
 std::vector<Mat> frames(int count, int batch, std::mt19937_64& rng) {

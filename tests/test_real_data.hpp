@@ -2,6 +2,7 @@
 // function, so moving the data is a one-line change.
 #pragma once
 
+#include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -18,6 +19,15 @@ inline std::string real_landmarks_dir() {
 }
 
 inline bool have_real_landmarks() { return std::filesystem::exists(real_landmarks_dir() + "/manifest.csv"); }
+
+/// Inside a test case: true (after a warning and a pass) when the data is missing, so the caller
+/// returns; nothing can be measured without it.
+inline bool skip_without_real_landmarks() {
+  if (have_real_landmarks()) return false;
+  WARN("real landmark data not found at " << real_landmarks_dir() << "; skipping");
+  SUCCEED();
+  return true;
+}
 
 /// The frames of every track of one split.
 inline std::vector<TrackMatrix> real_split(const std::string& name) {

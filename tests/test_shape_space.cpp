@@ -14,6 +14,7 @@
 #include "models/trainer.hpp"
 #include "nn/checkpoint.hpp"
 #include "tests/module_check.hpp"
+#include "tests/tiny_model.hpp"
 
 using namespace suhmo;
 using namespace suhmo::ad;
@@ -36,15 +37,7 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
 }
 
 ModelConfig tiny_pose_expression(models::Variant v) {
-  ModelConfig c;
-  c.variant = v;
-  c.hidden = 6;
-  c.embed = 4;
-  c.embed_d = 4;
-  c.pred_len = 4;
-  c.max_observed = 2;
-  c.min_window = 2;
-  c.spectral_norm_d = false;
+  ModelConfig c = suhmo::testing::tiny_model_config(v);
   c.output_space = models::OutputSpace::PoseExpression;
   c.expression_modes = 3;
   return c;

@@ -1,0 +1,22 @@
+// The smallest model configuration the model tests train and check: every width a few units, a
+// 4-frame prediction, so a gradient check or a few training steps take milliseconds.
+#pragma once
+
+#include "models/config.hpp"
+
+namespace suhmo::testing {
+
+inline models::ModelConfig tiny_model_config(models::Variant v) {
+  models::ModelConfig c;
+  c.variant = v;
+  c.hidden = 6;
+  c.embed = 4;
+  c.embed_d = 4;
+  c.pred_len = 4;
+  c.max_observed = 2;
+  c.min_window = 2;
+  c.spectral_norm_d = false;  // the power iteration moves u on every training forward
+  return c;
+}
+
+}  // namespace suhmo::testing
