@@ -276,13 +276,6 @@ TEST_CASE("L2 alone drives one sequence's error near zero", "[models]") {
 }
 
 namespace {
-std::vector<Track> tiny_tracks() {
-  data::SynthOptions o;
-  o.clips = 4;
-  o.frames = 120;
-  o.seed = 3;
-  return data::synthesise(o);
-}
 models::TrainConfig tiny_training() {
   models::TrainConfig t;
   t.batch = 4;
@@ -296,7 +289,7 @@ TEST_CASE("velocity modes: G moves only along the measured directions, which sta
     ModelConfig c = tiny(variant);
     c.spectral_norm_d = true;
     c.velocity_modes = 4;
-    models::Trainer trainer(c, tiny_training(), tiny_tracks());
+    models::Trainer trainer(c, tiny_training(), suhmo::testing::tiny_tracks());
     const Mat basis = trainer.generator().params().find("velocity_basis").value();
     REQUIRE(basis.rows() == 136);
     REQUIRE(basis.cols() == 4);
@@ -329,12 +322,12 @@ TEST_CASE("a tiny end-to-end run trains with finite losses and generates the rig
     ModelConfig c = tiny(variant);
     c.spectral_norm_d = true;
     c.pred_len = 8;
-    models::Trainer trainer(c, tiny_training(), tiny_tracks());
+    models::Trainer trainer(c, tiny_training(), suhmo::testing::tiny_tracks());
     for (int i = 0; i < 30; ++i) {
       models::StepStats s = trainer.step();
       REQUIRE(s.finite());
     }
-    Eigen::RowVectorXd reference = tiny_tracks()[0].frames.row(0);
+    Eigen::RowVectorXd reference = suhmo::testing::tiny_tracks()[0].frames.row(0);
     models::AnimatorOptions o;
     o.samples = 3;
     std::vector<TrackMatrix> seqs = models::animate(trainer.generator(), reference, 50, o);
@@ -356,16 +349,16 @@ TEST_CASE("a resumed run gives the same losses as an uninterrupted one", "[model
     training.burn_in = burn_in;
     std::vector<double> straight, resumed;
     {
-      models::Trainer t(c, training, tiny_tracks());
+      models::Trainer t(c, training, suhmo::testing::tiny_tracks());
       for (int i = 0; i < 6; ++i) straight.push_back(t.step().g_loss);
     }
     std::string bytes;
     {
-      models::Trainer t(c, training, tiny_tracks());
+      models::Trainer t(c, training, suhmo::testing::tiny_tracks());
       for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
       bytes = nn::serialize_checkpoint(t.checkpoint());
     }
-    models::Trainer t(c, training, tiny_tracks());
+    models::Trainer t(c, training, suhmo::testing::tiny_tracks());
     t.restore(nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "memory"));
     REQUIRE(t.iteration() == 3);
     for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
@@ -381,7 +374,7 @@ TEST_CASE("training with a burn-in stays finite and uses it in about its share o
     models::TrainConfig training = tiny_training();
     training.burn_in = 12;
     training.burn_in_share = 0.5;
-    models::Trainer trainer(c, training, tiny_tracks());
+    models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
     int with_burn_in = 0;
     for (int i = 0; i < 40; ++i) {
       models::StepStats s = trainer.step();
@@ -450,7 +443,7 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
       models::TrainConfig training = tiny_training();
       training.lambda_speed = 0.1;
       training.burn_in = 6;
-      models::Trainer trainer(c, training, tiny_tracks());
+      models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
       double total = 0;
       for (int i = 0; i < 10; ++i) {
         models::StepStats s = trainer.step();
@@ -468,8 +461,8 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
   ModelConfig c = tiny(models::Variant::Rnn);
   models::TrainConfig training = tiny_training();
   training.ema_decay = 0.75;
-  models::Trainer trainer(c, training, tiny_tracks());
-  models::Trainer plain(c, tiny_training(), tiny_tracks());
+  models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
+  models::Trainer plain(c, tiny_training(), suhmo::testing::tiny_tracks());
   auto weights = [](models::Generator& g) {
     return Eigen::Map<const Eigen::Matrix<Real, Eigen::Dynamic, 1>>(g.params().values(), static_cast<Index>(g.params().size())).eval();
   };
@@ -495,7 +488,7 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
 
   // Resume: the average continues exactly.
   nn::save_checkpoint(file, trainer.checkpoint());
-  models::Trainer resumed(c, training, tiny_tracks());
+  models::Trainer resumed(c, training, suhmo::testing::tiny_tracks());
   resumed.restore(nn::load_checkpoint(file));
   for (int i = 0; i < 2; ++i) {
     trainer.step();
@@ -507,9 +500,9 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
 
 TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
-  models::Trainer a(c, tiny_training(), tiny_tracks());
+  models::Trainer a(c, tiny_training(), suhmo::testing::tiny_tracks());
   c.hidden = 8;
-  models::Trainer b(c, tiny_training(), tiny_tracks());
+  models::Trainer b(c, tiny_training(), suhmo::testing::tiny_tracks());
   REQUIRE_THROWS_WITH(b.restore(a.checkpoint()), Catch::Contains("another configuration"));
 }
 

@@ -22,14 +22,6 @@ using models::ModelConfig;
 
 namespace {
 
-std::vector<Track> synthetic_tracks() {
-  data::SynthOptions o;
-  o.clips = 4;
-  o.frames = 120;
-  o.seed = 3;
-  return data::synthesise(o);
-}
-
 std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
   std::vector<TrackMatrix> f;
   for (const Track& t : tracks) f.push_back(t.frames);
@@ -77,7 +69,7 @@ double outside_shape_span(const Eigen::RowVectorXd& x, const Eigen::RowVectorXd&
 }  // namespace
 
 TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact poses and fits", "[models][shape]") {
-  const std::vector<TrackMatrix> tracks = frames_of(synthetic_tracks());
+  const std::vector<TrackMatrix> tracks = frames_of(suhmo::testing::tiny_tracks());
   const models::ShapeModel m = models::estimate_shape_model(tracks, 6);
   REQUIRE(m.mean_shape.size() == 136);
   REQUIRE(m.basis.rows() == 136);
@@ -114,7 +106,7 @@ TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact p
 }
 
 TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][models][shape]") {
-  const models::ShapeModel shapes = models::estimate_shape_model(frames_of(synthetic_tracks()), 3);
+  const models::ShapeModel shapes = models::estimate_shape_model(frames_of(suhmo::testing::tiny_tracks()), 3);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     for (int wiring = 0; wiring < 2; ++wiring) {  // bounded coefficients; unbounded with mean reversion and anchor
       ModelConfig c = tiny_pose_expression(variant);
@@ -128,7 +120,7 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
       g->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
       // Faces in the unit square (the training coordinates), two observed frames.
       Mat x0(4, 136), x1(4, 136);
-      const std::vector<Track> tracks = synthetic_tracks();
+      const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
       for (int b = 0; b < 4; ++b) {
         data::NormalisedWindow w = data::normalise(tracks[static_cast<std::size_t>(b)].frames.topRows(2));
         x0.row(b) = w.frames.row(0).cast<Real>();
@@ -154,7 +146,7 @@ TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape
     ModelConfig c = tiny_pose_expression(variant);
     c.pred_len = 8;
     c.spectral_norm_d = true;
-    const std::vector<Track> tracks = synthetic_tracks();
+    const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
     models::Trainer trainer(c, tiny_training(), tracks);
     for (int i = 0; i < 20; ++i) REQUIRE(trainer.step().finite());
     const Mat mean = trainer.generator().params().find("mean_shape").value();
@@ -299,7 +291,7 @@ TEST_CASE("the trainer augments real and generated sequences alike, in the D and
     t.batch = 8;
     t.d_augment = p;
     t.d_augment_noise = p > 0 ? 0.002 : 0.0;
-    models::Trainer trainer(c, t, synthetic_tracks());
+    models::Trainer trainer(c, t, suhmo::testing::tiny_tracks());
     long real = 0, fake = 0, g = 0;
     const int steps = 40;
     for (int i = 0; i < steps; ++i) {

@@ -1,7 +1,11 @@
-// The smallest model configuration the model tests train and check: every width a few units, a
-// 4-frame prediction, so a gradient check or a few training steps take milliseconds.
+// The smallest model configuration the model tests train and check (every width a few units, a
+// 4-frame prediction, so a gradient check or a few training steps take milliseconds), and the
+// small synthetic dataset they train on.
 #pragma once
 
+#include <vector>
+
+#include "data/synth.hpp"
 #include "models/config.hpp"
 
 namespace suhmo::testing {
@@ -17,6 +21,15 @@ inline models::ModelConfig tiny_model_config(models::Variant v) {
   c.min_window = 2;
   c.spectral_norm_d = false;  // the power iteration moves u on every training forward
   return c;
+}
+
+/// Four synthetic clips of 120 frames (seed 3).
+inline std::vector<Track> tiny_tracks() {
+  data::SynthOptions o;
+  o.clips = 4;
+  o.frames = 120;
+  o.seed = 3;
+  return data::synthesise(o);
 }
 
 }  // namespace suhmo::testing
