@@ -59,6 +59,8 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return !(c.delta && c.output_space == OutputSpace::PoseExpression); }},
       {"velocity_modes", "must be 0 with output_space pose_expression (it replaces the velocity)",
        [](const ModelConfig& c) { return !(c.output_space == OutputSpace::PoseExpression && c.velocity_modes > 0); }},
+      {"scaled_steps", "needs output_space pose_expression (it scales the pose + expression step)",
+       [](const ModelConfig& c) { return !c.scaled_steps || c.output_space == OutputSpace::PoseExpression; }},
       {"delta", "is defined for the rnn variant only", [](const ModelConfig& c) { return !(c.delta && c.variant == Variant::Transformer); }},
   };
   return rules;

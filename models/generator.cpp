@@ -197,6 +197,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     mean_shape_ = store.add("mean_shape", 1, kFrameDim);
     expression_basis_ = store.add("expression_basis", kFrameDim, c.expression_modes);
     pose_spread_ = store.add("pose_spread", 1, 2);
+    if (c.scaled_steps) step_spread_ = store.add("step_spread", 1, kPoseDim + c.expression_modes);
     expression_bound_ = static_cast<Real>(c.expression_bound);
   }
 }
@@ -210,6 +211,13 @@ void Generator::set_shape_model(const Mat& mean_shape, const Mat& basis, const M
   mean_shape_.value() = mean_shape;
   expression_basis_.value() = basis;
   pose_spread_.value() = pose_spread;
+}
+
+void Generator::set_step_spread(const Mat& step_spread) {
+  ad::check_shape(step_spread_.defined() && step_spread.rows() == 1 && step_spread.cols() == step_spread_.cols() &&
+                      step_spread.minCoeff() > 0,
+                  "set_step_spread", "needs a positive (1, 4 + expression_modes) spread and a generator with scaled_steps");
+  step_spread_.value() = step_spread;
 }
 
 namespace {
@@ -301,6 +309,8 @@ Var Generator::decode(Var p) const {
 Var Generator::next_frame(const ModelConfig& c, Var x, Var out, Var x0) {
   if (!pose_expression(c)) return integrate(c, x, velocity_from_head(c, out), x0);
   Var previous = pose_state_of(x);
+  // A constant copy, as the basis: the spread is data, not a weight.
+  if (c.scaled_steps) out = ad::mul_rowvec(out, ad::tape().constant(step_spread_.value()));
   Var p = ad::add(previous, out);
   if (c.mean_reversion > 0) p = ad::sub(p, ad::scale(ad::sub(previous, start_p_), static_cast<Real>(c.mean_reversion)));
   state_p_ = p;

@@ -43,6 +43,9 @@ class Generator {
   /// train mean shape (1, 136), the expression basis (136, expression_modes) and the within-track
   /// spread (1, 2) of the log-scale and the rotation.
   void set_shape_model(const Mat& mean_shape, const Mat& expression_basis, const Mat& pose_spread);
+  /// Sets the unit of each pose + expression coordinate's step (ModelConfig::scaled_steps):
+  /// (1, 4 + expression_modes), positive.
+  void set_step_spread(const Mat& step_spread);
 
  protected:
   /// Adds the model's constants (velocity modes, shape model) that `c` asks for to `store`.
@@ -66,6 +69,7 @@ class Generator {
   ad::Parameter mean_shape_;        // (1, 136) pose + expression space: the train mean shape
   ad::Parameter expression_basis_;  // (136, K) likewise constants
   ad::Parameter pose_spread_;       // (1, 2) likewise
+  ad::Parameter step_spread_;       // (1, 4 + K) likewise, with scaled_steps
   // Pose + expression state (B, 4 + K), its start p_0, the references' aligned shapes (B, 136)
   // and the last decoded frame; on the tape, or as values after keep_output_off_tape().
   Var state_p_, start_p_, reference_shape_, last_frame_;

@@ -69,6 +69,12 @@ SUHMO_SETTING(int, expression_modes, 16, closed(1, 64), Fixed,
 SUHMO_SETTING(double, expression_bound, 3, closed(0, 100), Fixed,
               "pose_expression: soft bound b of the coefficients (b tanh(c / b), in standard deviations) and of log-scale and "
               "rotation about the reference's (in within-track spreads); 0 = unbounded")
+// The coordinates' real per-frame steps differ by two orders of magnitude (a translation of a
+// hundredth of the face against a tenth of an expression spread); in their own units one head
+// output scale fits every coordinate, and G's first steps are the data's size in each.
+SUHMO_SETTING(bool, scaled_steps, false, unbounded(), Fixed,
+              "pose_expression: G's step of each coordinate is in units of that coordinate's RMS per-frame step in the "
+              "training windows (not in the paper)")
 SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
               "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
 SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,

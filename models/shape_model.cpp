@@ -167,5 +167,35 @@ PoseExpression fit_pose_expression(const Eigen::RowVectorXd& frame, const Eigen:
   return f;
 }
 
+Eigen::RowVectorXd pose_expression_step_spread(const std::vector<TrackMatrix>& windows, const Eigen::RowVectorXd& mean_shape,
+                                               const Eigen::MatrixXd& basis) {
+  const Eigen::Index K = basis.cols();
+  auto state = [&](const Eigen::RowVectorXd& frame, const Eigen::RowVectorXd& reference) {
+    const PoseExpression f = fit_pose_expression(frame, reference, basis);
+    Eigen::RowVectorXd p(4 + K);
+    p.head(4) << f.pose.log_scale, f.pose.angle, f.pose.tx, f.pose.ty;
+    p.tail(K) = f.coefficients.transpose();
+    return p;
+  };
+  Eigen::RowVectorXd sum_squares = Eigen::RowVectorXd::Zero(4 + K);
+  double steps = 0;
+  for (const TrackMatrix& w : windows) {
+    if (w.rows() < 2) continue;
+    const Eigen::RowVectorXd first = w.row(0);
+    const Eigen::RowVectorXd reference = shape_in_pose_frame(first, pose_of(first, mean_shape));
+    Eigen::RowVectorXd previous = state(first, reference);
+    for (Eigen::Index t = 1; t < w.rows(); ++t) {
+      const Eigen::RowVectorXd current = state(w.row(t), reference);
+      sum_squares += (current - previous).array().square().matrix();
+      steps += 1;
+      previous = current;
+    }
+  }
+  if (steps == 0) throw std::invalid_argument("pose_expression_step_spread: no window has two frames");
+  Eigen::RowVectorXd spread = (sum_squares / steps).array().sqrt().matrix();
+  if (!(spread.maxCoeff() > 0)) throw std::invalid_argument("pose_expression_step_spread: the windows do not move");
+  return spread.cwiseMax(1e-3 * spread.maxCoeff());
+}
+
 }  // namespace models
 SUHMO_END

@@ -59,5 +59,12 @@ struct PoseExpression {
 PoseExpression fit_pose_expression(const Eigen::RowVectorXd& frame, const Eigen::RowVectorXd& reference_shape,
                                    const Eigen::MatrixXd& basis, int rounds = 4);
 
+/// The RMS per-frame step of each pose + expression coordinate [log-scale, angle, t_x, t_y, c_1..c_K]
+/// over `windows` (each frame fitted with fit_pose_expression against its window's first frame as
+/// the reference, as G sees a reference), the unit of G's steps with ModelConfig::scaled_steps.
+/// Every entry is positive: a coordinate that never moves gets a thousandth of the largest.
+Eigen::RowVectorXd pose_expression_step_spread(const std::vector<TrackMatrix>& windows, const Eigen::RowVectorXd& mean_shape,
+                                               const Eigen::MatrixXd& basis);
+
 }  // namespace models
 SUHMO_END

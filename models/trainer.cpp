@@ -147,6 +147,13 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
     Mat spread(1, 2);
     spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
     generator_->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
+    if (model_.scaled_steps) {
+      data::Rng rng(train.seed + 3);
+      std::vector<TrackMatrix> windows;
+      for (int batch = 0; batch < 8; ++batch)
+        for (TrackMatrix& w : sampler_.sample(32, rng)) windows.push_back(std::move(w));
+      generator_->set_step_spread(pose_expression_step_spread(windows, shapes.mean_shape, shapes.basis).cast<Real>());
+    }
   }
   d_augment_.probability = train_.d_augment;
   d_augment_.noise = train_.d_augment_noise;

@@ -108,16 +108,23 @@ TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact p
 TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][models][shape]") {
   const models::ShapeModel shapes = models::estimate_shape_model(frames_of(suhmo::testing::tiny_tracks()), 3);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
-    for (int wiring = 0; wiring < 2; ++wiring) {  // bounded coefficients; unbounded with mean reversion and anchor
+    // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps.
+    for (int wiring = 0; wiring < 3; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
-      c.expression_bound = wiring == 0 ? 3.0 : 0.0;
+      c.expression_bound = wiring == 1 ? 0.0 : 3.0;
       c.mean_reversion = wiring == 1 ? 0.1 : 0.0;
       c.anchor_input = wiring == 1;
+      c.scaled_steps = wiring == 2;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
       spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
       g->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
+      if (c.scaled_steps) {
+        Mat steps(1, 4 + c.expression_modes);
+        steps << Real(0.01), Real(0.02), Real(0.005), Real(0.007), Real(0.3), Real(0.2), Real(0.4);
+        g->set_step_spread(steps);
+      }
       // Faces in the unit square (the training coordinates), two observed frames.
       Mat x0(4, 136), x1(4, 136);
       const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
@@ -139,6 +146,42 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
                          200);
     }
   }
+}
+
+TEST_CASE("pose + expression step spread: the RMS per-frame step of each coordinate, and the trainer sets it", "[models][shape]") {
+  const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
+  const models::ShapeModel m = models::estimate_shape_model(frames_of(tracks), 3);
+  const Eigen::RowVectorXd unit = models::shape_in_pose_frame(tracks[0].frames.row(0), models::pose_of(tracks[0].frames.row(0), m.mean_shape));
+  // Windows that step back and forth by exactly `step` in every coordinate: the RMS step is |step|.
+  Eigen::RowVectorXd step(7);
+  step << 0.01, -0.02, 0.5, 0.25, 0.3, -0.2, 0.1;
+  std::vector<TrackMatrix> windows;
+  for (int w = 0; w < 3; ++w) {
+    TrackMatrix window(12, 136);
+    for (int t = 0; t < 12; ++t) {
+      const Eigen::RowVectorXd p = (t % 2 == 1 ? 1.0 : 0.0) * step;
+      const models::ShapePose pose{std::log(40.0 + w) + p[0], 0.1 * w + p[1], 100 + p[2], 80 + p[3]};
+      window.row(t) = models::shape_from_pose_frame(unit + (m.basis * p.tail(3).transpose()).transpose(), pose);
+    }
+    windows.push_back(window);
+  }
+  const Eigen::RowVectorXd spread = models::pose_expression_step_spread(windows, m.mean_shape, m.basis);
+  INFO("spread " << spread << " against " << step.cwiseAbs());
+  CHECK((spread - step.cwiseAbs()).cwiseAbs().maxCoeff() < 1e-4 * step.cwiseAbs().maxCoeff());
+  // A coordinate that never moves gets a floor, not zero; windows that do not move are refused.
+  std::vector<TrackMatrix> still(2, TrackMatrix(windows[0].row(0).replicate(5, 1)));
+  CHECK_THROWS_AS(models::pose_expression_step_spread(still, m.mean_shape, m.basis), std::invalid_argument);
+
+  ModelConfig c = tiny_pose_expression(models::Variant::Rnn);
+  c.scaled_steps = true;
+  models::Trainer trainer(c, tiny_training(), tracks);
+  const Mat set = trainer.generator().params().find("step_spread").value();
+  CHECK(set.cols() == 4 + c.expression_modes);
+  CHECK(set.minCoeff() > 0);
+  for (int i = 0; i < 3; ++i) REQUIRE(trainer.step().finite());
+  ModelConfig landmarks = suhmo::testing::tiny_model_config(models::Variant::Rnn);
+  landmarks.scaled_steps = true;
+  CHECK_THROWS_AS(landmarks.validate(), std::invalid_argument);
 }
 
 TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
