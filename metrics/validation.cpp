@@ -55,13 +55,19 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   for (std::size_t i : spread_indices(candidates.size(), static_cast<std::size_t>(o.references))) refs_.push_back(candidates[i]);
   is_drift_.assign(refs_.size(), false);
   for (std::size_t i : spread_indices(refs_.size(), static_cast<std::size_t>(o.drift_references))) is_drift_[i] = true;
+  std::vector<TrackMatrix> real_continuations;
+  for (std::size_t i = 0; i < refs_.size(); ++i)
+    if (is_drift_[i]) real_continuations.emplace_back(refs_[i].middleRows(1, o.horizon));
+  real_implausible_ = suite_.plausibility().implausible_share(real_continuations);
 }
 
 void ValidationScorer::apply_rule(ValidationScore& s) const {
   const SelectionRule& r = options_.rule;
   s.rejected_because.clear();
-  if (!(s.max_block_implausible <= r.max_block_implausible))
-    s.rejected_because = "implausible share " + fmt("%.3f", s.max_block_implausible) + " > " + fmt("%.2f", r.max_block_implausible);
+  const double implausible_bar = real_implausible_ + r.implausible_margin;
+  if (!(s.max_block_implausible <= implausible_bar))
+    s.rejected_because = "implausible share " + fmt("%.3f", s.max_block_implausible) + " > " + fmt("%.3f", implausible_bar) +
+                         " (real continuations " + fmt("%.3f", real_implausible_) + " + " + fmt("%.2f", r.implausible_margin) + ")";
   else if (!(s.speed_ratio_40 >= r.min_speed_ratio && s.speed_ratio_40 <= r.max_speed_ratio))
     s.rejected_because = "speed ratio at 40 " + fmt("%.2f", s.speed_ratio_40) + " outside [" + fmt("%.2f", r.min_speed_ratio) +
                          ", " + fmt("%.2f", r.max_speed_ratio) + "]";

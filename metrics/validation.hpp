@@ -22,7 +22,10 @@
 //   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
 //
 // Selection rule (SelectionRule, documented in docs/metrics.md): a snapshot is *rejected* when
-// its face stops being a face (max block implausible share > 0.10: twice the real rate), when it
+// its face stops being a face (max block implausible share more than 0.10 above the share of the
+// real continuations of the same drift references: with a validation split of a few people, one
+// reference near the threshold is a large part of the drift set, and a generator that keeps
+// every reference's shape would score that reference's share, not 0.05), when it
 // moves at the wrong pace (speed ratio at 40 or 80 outside [0.7, 1.3]), or when its samples are
 // identical (diversity ratio at 80 below 0.1). Admitted snapshots rank by KMD_40 (lower is
 // better). selection_score is KMD_40 for admitted snapshots and KMD_40 + 1e6 for rejected ones,
@@ -41,7 +44,7 @@
 namespace suhmo::metrics {
 
 struct SelectionRule {
-  double max_block_implausible = 0.10;
+  double implausible_margin = 0.10;  ///< over the real continuations' implausible share
   double min_speed_ratio = 0.7;
   double max_speed_ratio = 1.3;
   double min_diversity = 0.1;
@@ -98,6 +101,9 @@ class ValidationScorer {
 
   const MetricSuite& suite() const { return suite_; }
   const std::vector<TrackMatrix>& references() const { return refs_; }  ///< windows, row 0 = reference
+  /// Implausible share of the real frames 1..horizon of the drift references' windows: the
+  /// share the rule's implausibility bar is relative to.
+  double real_implausible() const { return real_implausible_; }
   const ValidationOptions& options() const { return options_; }
 
  private:
@@ -106,6 +112,7 @@ class ValidationScorer {
   std::vector<TrackMatrix> validation_;
   std::vector<TrackMatrix> refs_;
   std::vector<bool> is_drift_;
+  double real_implausible_ = 0;
 };
 
 }  // namespace suhmo::metrics

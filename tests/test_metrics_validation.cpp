@@ -92,7 +92,9 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
   CHECK(good.admitted);
   CHECK(good.speed_ratio_40 == Approx(1.0).margin(0.2));
   CHECK(good.diversity_80 > 0.3);
-  CHECK(good.max_block_implausible <= 0.10);
+  CHECK(good.max_block_implausible <= f.scorer.real_implausible() + 0.10);
+  CHECK(f.scorer.real_implausible() >= 0.0);
+  CHECK(f.scorer.real_implausible() < 0.3);
 
   CHECK_FALSE(bad_still.admitted);
   CHECK(bad_still.speed_ratio_40 == 0.0);
@@ -120,10 +122,16 @@ TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][va
   f.scorer.apply_rule(s);
   CHECK(s.admitted);
   CHECK(s.selection_score == 2.0);
+  // The implausibility bar is the real continuations' share plus the margin.
+  const double bar = f.scorer.real_implausible() + f.scorer.options().rule.implausible_margin;
   ValidationScore t = s;
-  t.max_block_implausible = 0.2;
+  t.max_block_implausible = bar - 0.01;
+  f.scorer.apply_rule(t);
+  CHECK(t.admitted);
+  t.max_block_implausible = bar + 0.01;
   f.scorer.apply_rule(t);
   CHECK_FALSE(t.admitted);
+  CHECK(t.rejected_because.find("real continuations") != std::string::npos);
   CHECK(t.selection_score > 1e5);
   t = s, t.speed_ratio_80 = 0.5;
   f.scorer.apply_rule(t);
