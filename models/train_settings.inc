@@ -30,6 +30,11 @@ SUHMO_SETTING(int, burn_in, 0, closed(0, 100000), Fixed,
               "anti-drift: in a share of the steps G first free-runs 2..N frames without gradients and D judges the frames "
               "that follow (0 = off, the paper)")
 SUHMO_SETTING(double, burn_in_share, 0.5, closed(0, 1), Fixed, "share of the steps with a burn-in")
+// Generation from one pose starts at rest (FaceAnimator: v0 = 0); trained only from moving
+// first frames, G met that start nowhere in training and began slowly.
+SUHMO_SETTING(bool, start_at_rest, false, unbounded(), Fixed,
+              "G is given velocity 0 at the first observed frame, as when it generates from one pose (not in the paper; "
+              "false: the real velocity)")
 // The GAN practice of ProGAN/BigGAN: ema = ema_decay ema + (1 - ema_decay) w after every G step.
 // Training uses the raw G.
 SUHMO_SETTING(double, ema_decay, 0, closed_open(0, 1), Fixed,

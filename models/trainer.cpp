@@ -194,6 +194,13 @@ Trainer::RealBatch Trainer::draw_batch() {
   return batch;
 }
 
+Var Trainer::initial_velocity(const RealBatch& real) const {
+  if (!train_.start_at_rest) return ad::sub(real.positions[2], real.positions[1]);
+  MatMap zero = ad::tape().new_value(train_.batch, kFrameDim);
+  zero.setZero();
+  return ad::tape().constant(zero);
+}
+
 int Trainer::draw_burn_in() {
   if (train_.burn_in == 0 || !data::bernoulli(data_rng_, train_.burn_in_share)) return 0;
   return 2 + static_cast<int>(data::uniform_index(data_rng_, static_cast<std::uint64_t>(train_.burn_in - 1)));
@@ -229,7 +236,7 @@ double Trainer::discriminator_step(StepStats& stats) {
   std::vector<Var> fake_positions;
   {
     ad::NoGrad no_grad;  // the D step does not differentiate through G
-    Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
+    Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
     fake_positions = fake_sequence(real, r, burn_in);
   }
   losses::Augmented real_seen = losses::augment_for_discriminators(real.positions, d_augment_, data_rng_);
@@ -269,7 +276,7 @@ void Trainer::generator_step(StepStats& stats) {
   stats.burn_in = burn_in;
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
   generator_->params().zero_grad();
-  Rollout r = rollout(*generator_, observed, ad::sub(real.positions[2], real.positions[1]), model_.pred_len, burn_in);
+  Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
   const std::vector<Var> fake_positions = fake_sequence(real, r, burn_in);
   std::vector<Var> fake_features = sequence_features(fake_positions);
 

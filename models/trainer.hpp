@@ -74,6 +74,8 @@ class Trainer {
     int observed;
   };
   RealBatch draw_batch();
+  /// The velocity G is given at the first observed frame (TrainConfig::start_at_rest).
+  Var initial_velocity(const RealBatch& real) const;
   int draw_burn_in();
   std::vector<Var> fake_sequence(const RealBatch& real, const Rollout& r, int burn_in) const;
   std::optional<ad::ConstantOperandScope> weights_constant_until_update() const;

@@ -13,6 +13,8 @@
 #                   on 4 references; all 105 test windows, since FMD_40 from fewer windows cannot
 #                   even tell static from real motion): about 5 minutes. The numbers are a smoke
 #                   test of the pipeline, not a reproduction.
+#   --only A,B      train and evaluate only these configurations (names from CONFIGS below, e.g.
+#                   rnn,transformer,delta,l2only); the report covers every configuration with results.
 #   --report-only   rewrite docs/results.md from the JSON files already in --runs.
 #   --no-select     score every run's last checkpoint (default: the snapshot `suhmo train`
 #                   selected on its validation split, RUN/best, when the run kept snapshots)
@@ -36,6 +38,7 @@ DATA="$REPO/datasets/landmarks"
 REPORT_ONLY=0
 FRESH=0
 SELECT=1
+ONLY=""
 die() { echo "reproduce.sh: error: $*" >&2; exit 2; }
 need_value() { [[ $# -ge 2 && -n "$2" ]] || die "$1 needs a value"; }
 while [[ $# -gt 0 ]]; do
@@ -47,6 +50,7 @@ while [[ $# -gt 0 ]]; do
     --runs) need_value "$@"; RUNS="$2"; shift 2 ;;
     --bin) need_value "$@"; BIN="$2"; shift 2 ;;
     --data) need_value "$@"; DATA="$2"; shift 2 ;;
+    --only) need_value "$@"; ONLY="$2"; shift 2 ;;
     --report-only) REPORT_ONLY=1; shift ;;
     --fresh) FRESH=1; shift ;;
     --no-select) SELECT=0; shift ;;
@@ -83,6 +87,18 @@ CONFIGS=(
   "transformer-onesampled|--variant transformer --joint-d=false|SUHMo-Transformer one-sample D"
   "transformer-onesampleg|--variant transformer --pair-g=false|SUHMo-Transformer one-sample G"
 )
+
+ALL_CONFIGS=("${CONFIGS[@]}")
+if [[ -n "$ONLY" ]]; then
+  for wanted in ${ONLY//,/ }; do
+    found=0
+    for c in "${CONFIGS[@]}"; do [[ "${c%%|*}" == "$wanted" ]] && found=1; done
+    [[ $found -eq 1 ]] || die "--only: no configuration '$wanted' (see CONFIGS in $0)"
+  done
+  SELECTED=()
+  for c in "${CONFIGS[@]}"; do [[ ",$ONLY," == *",${c%%|*},"* ]] && SELECTED+=("$c"); done
+  CONFIGS=("${SELECTED[@]}")
+fi
 
 run_one() {  # name flags seed
   local name="$1" flags="$2" seed="$3"
@@ -152,7 +168,7 @@ fi
 
 COMMIT="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . 2>/dev/null || echo ' (working tree has uncommitted changes)')"
 MACHINE="$(uname -sm), $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), load average at report time: $(cut -d' ' -f1-3 /proc/loadavg)"
-CONFIG_TABLE="$(printf '%s\n' "${CONFIGS[@]}")"
+CONFIG_TABLE="$(printf '%s\n' "${ALL_CONFIGS[@]}")"
 export RUNS COMMIT MACHINE CONFIG_TABLE DATA
 mkdir -p docs
 /usr/bin/python3 "$REPO/scripts/report_results.py" > docs/results.md.tmp

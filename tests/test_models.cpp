@@ -393,6 +393,27 @@ TEST_CASE("training with a burn-in stays finite and uses it in about its share o
   }
 }
 
+TEST_CASE("start at rest changes only the first frame's velocity G is given", "[models]") {
+  // On moving tracks G given velocity 0 computes other losses than G given the real velocity;
+  // on still tracks, whose real velocity is 0 anyway, the two runs are the same to the bit.
+  std::vector<Track> moving = suhmo::testing::tiny_tracks();
+  std::vector<Track> still = moving;
+  for (Track& t : still) t.frames = t.frames.row(0).replicate(t.frames.rows(), 1);
+  auto first_losses = [](const std::vector<Track>& tracks, bool at_rest) {
+    models::TrainConfig training = tiny_training();
+    training.start_at_rest = at_rest;
+    models::Trainer trainer(tiny(models::Variant::Rnn), training, tracks);
+    std::vector<double> losses;
+    for (int i = 0; i < 3; ++i) {
+      const models::StepStats s = trainer.step();
+      losses.push_back(s.g_loss), losses.push_back(s.d_loss);
+    }
+    return losses;
+  };
+  CHECK(first_losses(moving, true) != first_losses(moving, false));
+  CHECK(first_losses(still, true) == first_losses(still, false));
+}
+
 TEST_CASE("velocity moment matching: zero on the data's own moments, a bias costs, the gradient checks", "[gradcheck][models]") {
   std::mt19937_64 rng(17);
   Mat directions = Eigen::HouseholderQR<Mat>(test::randn(136, 136, rng)).householderQ() * Mat::Identity(136, 5);
