@@ -230,9 +230,17 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   };
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
-  CHECK(gan.mean_reversion == 0.01);
-  CHECK(gan.velocity_modes == 24);
-  CHECK(gan_training.keep_every == 1000);
+  CHECK(gan.mean_reversion == 0.15);
+  CHECK(gan.output_space == models::OutputSpace::PoseExpression);
+  CHECK(gan.expression_bound == 1.0);
+  CHECK(gan.expression_modes == 8);
+  CHECK(gan.scaled_steps);
+  CHECK(gan.velocity_modes == 0);  // the pose + expression step replaces the velocity
+  CHECK(gan_training.keep_every == 500);
+  const auto [landmarks, landmarks_training] = configuration("landmarks", {"--output-space", "landmarks"});
+  CHECK(landmarks.velocity_modes == 24);
+  CHECK_FALSE(landmarks.scaled_steps);
+  CHECK(landmarks.expression_bound == models::ModelConfig{}.expression_bound);
   CHECK(gan_training.ema_decay == 0.0);
   CHECK(gan.discriminator_variant() == models::Variant::Rnn);
   const auto [transformer, transformer_training] = configuration("transformer", {"--variant", "transformer"});
@@ -246,6 +254,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
   CHECK(delta.mean_reversion == 0.0);
   CHECK(delta.velocity_modes == 0);
+  CHECK(delta.output_space == models::OutputSpace::Landmarks);
+  CHECK_FALSE(delta.scaled_steps);
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
 
   // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.
