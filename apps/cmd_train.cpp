@@ -50,7 +50,7 @@ const std::vector<Preset>& presets() {
        "sized so that 2 cores train a model that moves like the data in about half an hour",
        {{"hidden", "64"}, {"embed", "64"}, {"embed_d", "32"}, {"d_variant", "rnn"}, {"anchor_input", "1"},
         {"output_space", "pose_expression"}, {"expression_modes", "8"}, {"expression_bound", "1"}, {"scaled_steps", "1"}, {"velocity_modes", "24"},
-        {"mean_reversion", "0.15"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
+        {"mean_reversion", "0.05"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
         {"lambda_speed", "3"}, {"keep_every", "500"}}},
       {"paper",
        "the paper's setting (section 4.1)",

@@ -230,7 +230,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   };
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
-  CHECK(gan.mean_reversion == 0.15);
+  CHECK(gan.mean_reversion == 0.05);
   CHECK(gan.output_space == models::OutputSpace::PoseExpression);
   CHECK(gan.expression_bound == 1.0);
   CHECK(gan.expression_modes == 8);
