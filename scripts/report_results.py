@@ -126,6 +126,75 @@ for name, fl, lab in configs:
     P(f"| {lab} | `{fl}` | {len(results.get(name, []))} | {fmt(st, 0)} | {fmt(sc, 0)} |")
 P("")
 
+def anchor_value(j, frames, anchor, key):
+    h = horizon(j, frames)
+    return h["protocol_anchors"][anchor][key] if h and anchor in h["protocol_anchors"] else None
+
+P("## Face plausibility and kernel motion distance")
+P("")
+P("KMD_40 (x100, unbiased: the real-train floor is the honest gap between the splits' motion), the implausible share of "
+  "generated frames at each horizon (real test frames: 0.05 by construction) and the largest implausible share of any "
+  "40-frame block of the 400-frame drift generations (docs/metrics.md). Protocol anchors are scored the same way.")
+P("")
+P("| Method | KMD_40 @40 | KMD_40 @80 | implausible @40 | implausible @80 | worst drift block implausible | largest drift-block FLD |")
+P("|---|---|---|---|---|---|---|")
+for name, _, lab in configs:
+    if not results.get(name):
+        continue
+    worst = stats(values(name, lambda j: max(j["drift"]["implausible_share"]) if j["drift"]["implausible_share"] else None))
+    fld = stats(values(name, lambda j: max(j["drift"]["fld"]) if j["drift"]["fld"] else None))
+    P(f"| {lab} | {cell(name, 40, 'KMD_40')} | {cell(name, 80, 'KMD_40')} | {cell(name, 40, 'implausible_share')} | "
+      f"{cell(name, 80, 'implausible_share')} | {fmt(worst)} | {fmt(fld)} |")
+if any_json:
+    for an in ("real-train", "static-reference"):
+        vals = [fmt(stats([v for js in results.values() for j in js for v in [anchor_value(j, f, an, k)] if v is not None]))
+                for f, k in ((40, "KMD_40"), (80, "KMD_40"), (40, "implausible_share"), (80, "implausible_share"))]
+        P(f"| *{an} (anchor)* | " + " | ".join(vals) + " | | |")
+P("")
+
+# The quality bars of the model, checked per seed: every seed must pass, not only the mean.
+BAR_MODELS = [n for n in ("rnn", "transformer") if results.get(n)]
+if BAR_MODELS and results.get("l2only"):
+    P("## Quality bars, per seed")
+    P("")
+    P("Each cell is the seed's value and whether it meets the bar (yes / **no**). Bars: the implausible share of every "
+      "40-frame drift block <= 0.10; KMD_40 and FMD_40 at 40 and 80 frames at least 20 % below both static-reference "
+      "(the same evaluation's anchor) and L2-only (mean over its seeds); t-FMD_40 below both; speed ratio in [0.7, 1.3] "
+      "and static share <= 0.10 at 40 and 80 frames; diversity ratio >= 0.3 at 80 frames; no drift block's FLD above the "
+      "real-train anchor's FLD at 40 frames.")
+    P("")
+    def l2_mean(frames, key):
+        st = stats(values("l2only", score(frames, key)))
+        return st[0] if st else None
+    checks = []
+    for frames in (40, 80):
+        for key in ("KMD_40", "FMD_40"):
+            checks.append((f"{key} @{frames}", lambda j, f=frames, k=key: (horizon(j, f)["scores"][k],
+                           0.8 * min(anchor_value(j, f, "static-reference", k), l2_mean(f, k)), "<=")))
+        checks.append((f"t-FMD_40 @{frames}", lambda j, f=frames: (horizon(j, f)["scores"]["t-FMD_40"],
+                       min(anchor_value(j, f, "static-reference", "t-FMD_40"), l2_mean(f, "t-FMD_40")), "<")))
+        checks.append((f"speed @{frames}", lambda j, f=frames: (horizon(j, f)["scores"]["speed_ratio"], (0.7, 1.3), "in")))
+        checks.append((f"static @{frames}", lambda j, f=frames: (horizon(j, f)["scores"]["static_share"], 0.10, "<=")))
+    checks.append(("diversity @80", lambda j: (horizon(j, 80)["diversity"]["ratio"], 0.3, ">=")))
+    checks.append(("worst drift block implausible", lambda j: (max(j["drift"]["implausible_share"]), 0.10, "<=")))
+    checks.append(("largest drift FLD", lambda j: (max(j["drift"]["fld"]), anchor_value(j, 40, "real-train", "FLD"), "<=")))
+    P("| run | " + " | ".join(c[0] for c in checks) + " | bars met |")
+    P("|---|" + "---|" * (len(checks) + 1))
+    for name in BAR_MODELS:
+        for i, j in enumerate(results[name]):
+            row, met = [], 0
+            for _, get in checks:
+                try:
+                    v, bar, op = get(j)
+                    ok = (bar[0] <= v <= bar[1]) if op == "in" else (v <= bar if op == "<=" else v < bar if op == "<" else v >= bar)
+                except (KeyError, TypeError, ValueError, IndexError):
+                    row.append("n/a")
+                    continue
+                met += ok
+                row.append(f"{v:.2f} " + ("yes" if ok else "**no**"))
+            P(f"| {label[name]} seed {i + 1} | " + " | ".join(row) + f" | {met} of {len(checks)} |")
+    P("")
+
 NI = "not implemented"
 P("## Table 1: model comparison (metrics over the last 40 generated frames)")
 P("")
