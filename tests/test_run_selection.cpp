@@ -176,6 +176,13 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   REQUIRE(best_column > 0);
   const std::string best_iteration = field(lines[2], best_column) == "1" ? "00000004" : "00000002";
   CHECK(slurp(run / "best" / "checkpoint.bin") == slurp(run / "snapshots" / best_iteration / "checkpoint.bin"));
+  // The selected snapshot is never one the validation score ranks worse (lower selection is better).
+  std::size_t selection_column = 0;
+  for (std::size_t c = 0; field(lines[0], c) != ""; ++c)
+    if (field(lines[0], c) == "selection") selection_column = c;
+  REQUIRE(selection_column > 0);
+  const double score_2 = std::stod(field(lines[1], selection_column)), score_4 = std::stod(field(lines[2], selection_column));
+  CHECK((best_iteration == "00000004" ? score_4 < score_2 : score_2 <= score_4));
 
   // generate: the default is best; last, best and an iteration can be named.
   const std::string ref = reference_track();
