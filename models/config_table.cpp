@@ -71,6 +71,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
             : std::vector<std::pair<const char*, const char*>>{{"d_augment", "0"}, {"d_augment_noise", "0"}};
     for (const auto& [key, value] : added) kv.emplace(key, value);
   }
+  // Texts before version 5 have no scaled pose + expression steps and start G from the real velocity.
+  if (version < 5) kv.emplace(kind == ConfigKind::Model ? "scaled_steps" : "start_at_rest", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 
