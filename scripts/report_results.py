@@ -93,9 +93,9 @@ P(f"- Data: `{os.environ['DATA']}` (real 68-point landmark tracks; train split f
   "PCA bases, test split, unseen identities, for scoring). One dataset: the paper's CONFER and VoxCeleb2 columns are "
   "replaced by this one.")
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "
-  f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` (hidden 64, batch 16, lr 5e-4 / 2e-4, anchor input, burn-in 360, 24 velocity modes, "
-  f"velocity moment matching 3, mean reversion 0.01, LSTM sequence discriminators, a snapshot every 1000 iterations; "
-  f"docs/training.md), seeds 1..{settings.get('seeds')}. Total wall time {wall_total} min{sittings}.")
+  f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` as of the commit below (its "
+  f"values: `suhmo train --help` and docs/training.md; the Delta-based baseline is in landmark space, the others in the "
+  f"pose + expression space), seeds 1..{settings.get('seeds')}. Total wall time {wall_total} min{sittings}.")
 if settings.get("select", "0") == "1":
     P("- Model selection: each run is scored with the snapshot `suhmo train` selected on its validation split (whole "
       "train identities held out, `--validation-share`; every snapshot's scores in RUN/validation.csv; the rule is in "
