@@ -24,7 +24,8 @@
 #include "data/split.hpp"
 #include "data/synth.hpp"
 #include "io/atomic_file.hpp"
-#include "models/trainer.hpp"
+#include "models/model_trainer.hpp"
+#include "models/vae_trainer.hpp"
 
 namespace suhmo::cli {
 namespace {
@@ -75,6 +76,9 @@ const std::vector<BaselineReset> kBaselineResets{
     {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps"}},  // the paper's output: velocity modes instead
     {"adversarial", "0", {"lambda_speed"}},
+    // The variational baselines: none of SUHMo's generator or GAN training options apply.
+    {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "lambda_speed", "burn_in"}},
+    {"variant", "hitdvae", {"velocity_modes", "mean_reversion", "anchor_input", "lambda_speed", "burn_in"}},
 };
 
 /// Sets `key` in whichever configuration has it; false when neither does.
@@ -129,9 +133,18 @@ std::string format_duration(double seconds) {
 
 const char* kCsvHeader =
     "iteration,observed,burn_in,d_loss,d_frame,d_marginal,d_joint,g_loss,g_adversarial,g_l2,g_reconstruction,g_speed,g_grad_norm,d_grad_norm,seconds\n";
+/// The variational baselines' log: loss = reconstruction + kl_weight * kl (models/vae_trainer.hpp).
+const char* kVaeCsvHeader = "iteration,loss,reconstruction,kl,grad_norm,seconds\n";
 
-std::string csv_row(const models::StepStats& s, double seconds) {
+const char* csv_header(const ModelConfig& m) { return models::is_variational(m.variant) ? kVaeCsvHeader : kCsvHeader; }
+
+std::string csv_row(const ModelConfig& m, const models::StepStats& s, double seconds) {
   char buf[512];
+  if (models::is_variational(m.variant)) {
+    std::snprintf(buf, sizeof buf, "%lld,%.9g,%.9g,%.9g,%.9g,%.3f\n", static_cast<long long>(s.iteration), s.g_loss, s.g_reconstruction,
+                  s.kl, s.g_grad_norm, seconds);
+    return buf;
+  }
   std::snprintf(buf, sizeof buf, "%lld,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.3f\n",
                 static_cast<long long>(s.iteration), s.observed, s.burn_in, s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss,
                 s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_speed, s.g_grad_norm, s.d_grad_norm, seconds);
@@ -142,7 +155,7 @@ std::string csv_row(const models::StepStats& s, double seconds) {
 /// equals an uninterrupted one. A run killed (SIGKILL, power loss) after its last checkpoint can
 /// leave further rows and a half-written last line; a line without its '\n' is dropped, since
 /// its leading digits are not the iteration it was ("1" of "13,...").
-void truncate_csv(const std::string& path, std::int64_t iteration) {
+void truncate_csv(const std::string& path, std::int64_t iteration, const char* header_line) {
   std::ifstream in(path);
   std::ostringstream kept;
   std::string line;
@@ -156,7 +169,7 @@ void truncate_csv(const std::string& path, std::int64_t iteration) {
     }
     if (std::atoll(line.c_str()) <= iteration) kept << line << "\n";
   }
-  if (header) kept << kCsvHeader;
+  if (header) kept << header_line;
   io::write_file_atomic(path, kept.str());
 }
 
@@ -170,7 +183,7 @@ void flush_csv(std::ofstream& csv, const std::string& run, std::int64_t last_sav
 }
 
 /// The trainer's checkpoint with the run's data records (apps/run_data.hpp).
-nn::Checkpoint run_checkpoint(const models::Trainer& trainer, const RunData& data) {
+nn::Checkpoint run_checkpoint(const models::ModelTrainer& trainer, const RunData& data) {
   nn::Checkpoint c = trainer.checkpoint();
   record_run_data(c, data);
   return c;
@@ -265,6 +278,7 @@ TrainRun configure(const cxxopts::ParseResult& a) {
   try {
     run.model.validate();
     run.train.validate();
+    if (models::is_variational(run.model.variant)) models::validate_for_vae(run.train);
   } catch (const models::SettingError& e) {
     throw usage_error(e);
   }
@@ -297,21 +311,26 @@ TrainRun configure(const cxxopts::ParseResult& a) {
 
 /// The trainer, from the run's checkpoint (CSV cut back to it) or fresh (a new CSV and an
 /// iteration-0 checkpoint, so a run directory always holds a loadable checkpoint).
-std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
+std::unique_ptr<models::ModelTrainer> open_or_resume(TrainRun& run) {
   fs::create_directories(run.dir);
-  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train);
+  std::unique_ptr<models::ModelTrainer> trainer = models::make_trainer(run.model, run.train, run.data.train);
   if (run.resume) {
     trainer->restore(*run.resumed);
     run.resumed.reset();
-    truncate_csv(losses_path(run.dir), trainer->iteration());
+    truncate_csv(losses_path(run.dir), trainer->iteration(), csv_header(run.model));
     std::printf("resuming %s at iteration %lld of %lld\n", run.dir.c_str(), static_cast<long long>(trainer->iteration()),
                 static_cast<long long>(run.train.iters));
   } else {
-    io::write_file_atomic(losses_path(run.dir), kCsvHeader);
+    io::write_file_atomic(losses_path(run.dir), csv_header(run.model));
     nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(*trainer, run.data));
   }
   const ModelConfig& m = run.model;
-  std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s] (%s)\n", models::to_string(m.variant),
+  if (models::is_variational(m.variant))
+    std::printf("training the %s baseline (VAE, latent %d, kl weight %g), embed %d, batch %d, %lld iterations, data %s [%s] (%s)\n",
+                models::to_string(m.variant), m.latent, m.kl_weight, m.embed, run.train.batch, static_cast<long long>(run.train.iters),
+                run.data.dir.c_str(), run.data_request.split.c_str(), run.data.origin.c_str());
+  else
+    std::printf("training %s SUHMo (%s%s%s%s), hidden %d, batch %d, %lld iterations, data %s [%s] (%s)\n", models::to_string(m.variant),
               m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "", m.joint_d ? "" : ", one-sample D",
               m.pair_g ? "" : ", one-sample G", m.hidden, run.train.batch, static_cast<long long>(run.train.iters),
               run.data.dir.c_str(), run.data_request.split.c_str(), run.data.origin.c_str());
@@ -322,7 +341,7 @@ std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
 }
 
 /// The snapshot scorer, when the run keeps snapshots and has a validation split.
-std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const models::Trainer& trainer) {
+std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const models::ModelTrainer& trainer) {
   if (run.train.keep_every <= 0) return nullptr;
   if (!run.scorer) {
     std::printf("snapshots are kept but not scored: the run has no validation split\n");
@@ -333,7 +352,7 @@ std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const mod
 
 /// GAN quality moves up and down during training: snapshots let the run select the one that
 /// scores best on held-out identities, not just the last one taken.
-void keep_snapshot(const TrainRun& run, models::Trainer& trainer, SnapshotSelection* selection) {
+void keep_snapshot(const TrainRun& run, models::ModelTrainer& trainer, SnapshotSelection* selection) {
   const std::string dir = snapshot_path(run.dir, trainer.iteration());
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -350,7 +369,7 @@ struct LoopEnd {
   double seconds = 0;
 };
 
-LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
+LoopEnd train_loop(const TrainRun& run, models::ModelTrainer& trainer) {
   const std::unique_ptr<SnapshotSelection> selection = open_selection(run, trainer);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
@@ -370,7 +389,7 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
       end.last = s;
       break;
     }
-    csv << csv_row(s, elapsed());
+    csv << csv_row(run.model, s, elapsed());
     const std::int64_t done = trainer.iteration() - first;
     const bool last = trainer.iteration() == iters;
     // The snapshot (and its score) before the checkpoint: a run resumed from a checkpoint has
@@ -383,10 +402,15 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
     }
     if (!run.quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
       double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
-      std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
-                  tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate,
-                  format_duration(static_cast<double>(iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(), s.d_loss,
-                  s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
+      const std::string eta = format_duration(static_cast<double>(iters - trainer.iteration()) / std::max(rate, 1e-9));
+      if (models::is_variational(run.model.variant))
+        std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  loss %.5f (reconstruction %.5f kl %.3f)%s", tty ? "\r" : "",
+                    static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate, eta.c_str(), s.g_loss,
+                    s.g_reconstruction, s.kl, tty ? "" : "\n");
+      else
+        std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
+                    tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate, eta.c_str(),
+                    s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
       std::fflush(stdout);
     }
     if (g_stop_signal != 0 || (run.time_budget > 0 && elapsed() >= run.time_budget)) {
@@ -403,7 +427,7 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
 
 /// The closing line and the exit code: 0 when done or out of time, 1 on a non-finite loss,
 /// 128 + the signal when stopped by one.
-int report(const char* program, const TrainRun& run, const models::Trainer& trainer, const LoopEnd& end) {
+int report(const char* program, const TrainRun& run, const models::ModelTrainer& trainer, const LoopEnd& end) {
   switch (end.reason) {
     case LoopEnd::Reason::NonFinite:
       std::fprintf(stderr, "%s: error: non-finite loss at iteration %lld (D %g, G %g); stopped, the last good checkpoint "
@@ -433,7 +457,7 @@ int run_train(int argc, char** argv) {
     return 0;
   }
   TrainRun run = configure(a);
-  std::unique_ptr<models::Trainer> trainer = open_or_resume(run);
+  std::unique_ptr<models::ModelTrainer> trainer = open_or_resume(run);
   const LoopEnd end = train_loop(run, *trainer);
   return report(argv[0], run, *trainer, end);
 }

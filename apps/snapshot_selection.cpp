@@ -93,7 +93,7 @@ void SnapshotSelection::copy_to_best(std::int64_t iteration) const {
   io::write_file_atomic(checkpoint_path(best_path(run_)), read_bytes(from));
 }
 
-void SnapshotSelection::score(models::Trainer& trainer, std::int64_t iteration, bool quiet) {
+void SnapshotSelection::score(models::ModelTrainer& trainer, std::int64_t iteration, bool quiet) {
   const auto t0 = std::chrono::steady_clock::now();
   metrics::SnapshotScore s;
   {

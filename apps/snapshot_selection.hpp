@@ -10,7 +10,7 @@
 
 #include "apps/run_data.hpp"
 #include "metrics/selection.hpp"
-#include "models/trainer.hpp"
+#include "models/model_trainer.hpp"
 
 namespace suhmo::cli {
 
@@ -28,7 +28,7 @@ class SnapshotSelection {
 
   /// Scores the snapshot just kept at snapshot_path(run, iteration) with the trainer's averaged
   /// generator (the raw one without --ema), under NoGrad. Prints one line unless quiet.
-  void score(models::Trainer& trainer, std::int64_t iteration, bool quiet);
+  void score(models::ModelTrainer& trainer, std::int64_t iteration, bool quiet);
 
  private:
   void copy_to_best(std::int64_t iteration) const;

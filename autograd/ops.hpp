@@ -81,6 +81,16 @@ Var hinge_real(Var scores);  ///< mean relu(1 - s): the D loss on real samples
 Var hinge_fake(Var scores);  ///< mean relu(1 + s): the D loss on generated samples
 Var mse(Var a, Var b);       ///< mean (a - b)^2
 
+// ---- ops_variational.cpp: diagonal Gaussians given by a mean and a log-variance -----------
+/// mu + e^(logvar/2) * eps: a reparameterised sample; eps ~ N(0, I) is drawn by the caller.
+/// mu, logvar, eps (R,C) -> (R,C).
+Var gaussian_sample(Var mu, Var logvar, Var eps);
+/// KL(N(mu, e^logvar) || N(0, I)), summed over columns, averaged over rows: (R,C) x2 -> (1,1).
+Var kl_standard_normal(Var mu, Var logvar);
+/// KL(N(mu_q, e^logvar_q) || N(mu_p, e^logvar_p)), summed over columns, averaged over rows.
+/// Four (R,C) -> (1,1).
+Var kl_diag_gaussians(Var mu_q, Var logvar_q, Var mu_p, Var logvar_p);
+
 // Convenience compositions (no new backward).
 inline Var neg(Var a) { return scale(a, Real(-1)); }
 

@@ -69,6 +69,7 @@ void FaceAnimator::reset(const Eigen::RowVectorXd& reference, const Eigen::RowVe
   }
   ad::NoGrad no_grad;
   ad::TapeScope scope;
+  generator_.seed_noise(options_.seed);
   generator_.begin(ad::tape().constant(x_), ad::tape().constant(v_));
   generator_.keep_state_off_tape();
   frame_ = 0;

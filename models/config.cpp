@@ -4,7 +4,10 @@ SUHMO_BEGIN
 namespace models {
 
 const std::vector<std::pair<Variant, const char*>>& EnumNames<Variant>::values() {
-  static const std::vector<std::pair<Variant, const char*>> names{{Variant::Rnn, "rnn"}, {Variant::Transformer, "transformer"}};
+  static const std::vector<std::pair<Variant, const char*>> names{{Variant::Rnn, "rnn"},
+                                                                  {Variant::Transformer, "transformer"},
+                                                                  {Variant::Actor, "actor"},
+                                                                  {Variant::HitDvae, "hitdvae"}};
   return names;
 }
 
@@ -20,7 +23,11 @@ const std::vector<std::pair<OutputSpace, const char*>>& EnumNames<OutputSpace>::
   return names;
 }
 
-const char* to_string(Variant v) { return v == Variant::Rnn ? "rnn" : "transformer"; }
+const char* to_string(Variant v) {
+  for (const auto& [value, name] : EnumNames<Variant>::values())
+    if (value == v) return name;
+  return "?";
+}
 
 const char* to_string(WindowMode w) {
   for (const auto& [value, name] : EnumNames<WindowMode>::values())
@@ -61,7 +68,18 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return !(c.output_space == OutputSpace::PoseExpression && c.velocity_modes > 0); }},
       {"scaled_steps", "needs output_space pose_expression (it scales the pose + expression step)",
        [](const ModelConfig& c) { return !c.scaled_steps || c.output_space == OutputSpace::PoseExpression; }},
-      {"delta", "is defined for the rnn variant only", [](const ModelConfig& c) { return !(c.delta && c.variant == Variant::Transformer); }},
+      {"delta", "is defined for the rnn variant only", [](const ModelConfig& c) { return !(c.delta && c.variant != Variant::Rnn); }},
+      {"d_variant", "must be rnn, transformer or same (the discriminators are SUHMo's)",
+       [](const ModelConfig& c) { return !c.d_variant || !is_variational(*c.d_variant); }},
+      // The variational baselines predict landmarks directly, as the paper trained them.
+      {"output_space", "must be landmarks for actor and hitdvae",
+       [](const ModelConfig& c) { return !(is_variational(c.variant) && c.output_space != OutputSpace::Landmarks); }},
+      {"velocity_modes", "must be 0 for actor and hitdvae (a SUHMo generator option)",
+       [](const ModelConfig& c) { return !(is_variational(c.variant) && c.velocity_modes > 0); }},
+      {"mean_reversion", "must be 0 for actor and hitdvae (a SUHMo generator option)",
+       [](const ModelConfig& c) { return !(is_variational(c.variant) && c.mean_reversion > 0); }},
+      {"anchor_input", "must be 0 for actor and hitdvae (a SUHMo generator option)",
+       [](const ModelConfig& c) { return !(is_variational(c.variant) && c.anchor_input); }},
   };
   return rules;
 }

@@ -13,7 +13,11 @@
 SUHMO_BEGIN
 namespace models {
 
-enum class Variant { Rnn, Transformer };
+/// The generator: SUHMo's two (rnn, transformer) and the paper's two learned baselines, the
+/// variational models ACTOR (models/actor.hpp) and HiT-DVAE (models/hitdvae.hpp).
+enum class Variant { Rnn, Transformer, Actor, HitDvae };
+/// ACTOR and HiT-DVAE: trained as VAEs (models/vae_trainer.hpp), not as GANs.
+inline bool is_variational(Variant v) { return v == Variant::Actor || v == Variant::HitDvae; }
 enum class WindowMode {
   Random,  ///< paper eq. 3: tau ~ U{min_window..L}, t ~ U{0..L-tau}, a few draws per step (default)
   Grid,    ///< the authors' code: every window of tau in {5,10,20,40}, stride tau/2, equal weight per scale
@@ -60,7 +64,7 @@ struct ModelConfig {
 
 const char* to_string(Variant v);
 const char* to_string(WindowMode w);
-/// Throws std::invalid_argument "variant must be 'rnn' or 'transformer', got ...".
+/// Throws std::invalid_argument "variant must be 'rnn', 'transformer', ... got ...".
 Variant parse_variant(const std::string& s);
 
 }  // namespace models

@@ -73,6 +73,12 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Texts before version 5 have no scaled pose + expression steps and start G from the real velocity.
   if (version < 5) kv.emplace(kind == ConfigKind::Model ? "scaled_steps" : "start_at_rest", "0");
+  // Texts before version 6 have no variational baselines.
+  if (version < 6 && kind == ConfigKind::Model) {
+    const std::vector<std::pair<const char*, const char*>> added{
+        {"latent", "32"}, {"vae_layers", "2"}, {"kl_weight", "1e-05"}, {"chain_windows", "1"}};
+    for (const auto& [key, value] : added) kv.emplace(key, value);
+  }
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -5,6 +5,8 @@
 #include <optional>
 
 #include "autograd/ops.hpp"
+#include "models/actor.hpp"
+#include "models/hitdvae.hpp"
 #include "models/shape_model.hpp"
 
 SUHMO_BEGIN
@@ -325,8 +327,13 @@ Var Generator::velocity_from_head(const ModelConfig& c, Var out) {
 }
 
 std::unique_ptr<Generator> make_generator(const ModelConfig& config, nn::Rng& rng) {
-  if (config.variant == Variant::Rnn) return std::make_unique<RnnGenerator>(config, rng);
-  return std::make_unique<TransformerGenerator>(config, rng);
+  switch (config.variant) {
+    case Variant::Rnn: return std::make_unique<RnnGenerator>(config, rng);
+    case Variant::Transformer: return std::make_unique<TransformerGenerator>(config, rng);
+    case Variant::Actor: return std::make_unique<ActorGenerator>(config, rng);
+    case Variant::HitDvae: return std::make_unique<HitDvaeGenerator>(config, rng);
+  }
+  throw std::logic_error("make_generator: unknown variant");
 }
 
 Rollout rollout(Generator& g, const std::vector<Var>& observed, Var v0, int horizon, int burn_in) {

@@ -8,6 +8,7 @@
 // discarded; see keep_state_off_tape()).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -37,6 +38,10 @@ class Generator {
   /// follow with gradients enabled: the burn-in of rollout(). Gradients stop at the boundary.
   virtual void detach_history() = 0;
   virtual ad::ParamStore& params() = 0;
+  /// Seeds the latent noise of generation. The variational baselines sample their latents from
+  /// a generator of their own seeded here (so a seeded `suhmo generate` repeats itself); SUHMo's
+  /// generators have no noise.
+  virtual void seed_noise(std::uint64_t /*seed*/) {}
   /// Sets the velocity modes (ModelConfig::velocity_modes): (136, K), orthonormal columns.
   void set_velocity_basis(const Mat& basis);
   /// Sets the shape model of the pose + expression output space (models/shape_model.hpp): the

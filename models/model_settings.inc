@@ -11,7 +11,8 @@
 // and raise kConfigVersion. Rules between settings are in models/config.cpp.
 // (No include guard: this file is expanded once per use, with SUHMO_SETTING defined each time.)
 
-SUHMO_SETTING(Variant, variant, Variant::Rnn, unbounded(), Fixed, "generator: rnn or transformer")
+SUHMO_SETTING(Variant, variant, Variant::Rnn, unbounded(), Fixed,
+              "generator: rnn or transformer (SUHMo), or the paper's variational baselines actor (ACTOR) or hitdvae (HiT-DVAE)")
 SUHMO_SETTING(std::optional<Variant>, d_variant, std::nullopt, unbounded(), Fixed,
               "sequence discriminators: rnn or transformer (same: the generator's variant, as the paper pairs them)")
 SUHMO_SETTING(int, hidden, 256, closed(2, 8192), Fixed, "LSTM hidden size (G and sequence Ds), MLP and feed-forward width")
@@ -83,3 +84,13 @@ SUHMO_SETTING(WindowMode, windows, WindowMode::Random, unbounded(), Fixed,
               "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)")
 SUHMO_SETTING(int, windows_per_step, 2, closed(1, 64), Fixed, "random windows per D evaluation")
 SUHMO_SETTING(int, min_window, 5, closed(2, 1000), Fixed, "shortest window in frames (the paper's grid starts at 5)")
+// The variational baselines (models/actor.hpp, models/hitdvae.hpp). Their widths are embed
+// (tokens) and hidden (feed-forward); pred_len is their training window (ACTOR: its positional
+// table).
+SUHMO_SETTING(int, latent, 32, closed(1, 4096), Fixed, "actor / hitdvae: latent width (hitdvae: of each of its two levels)")
+SUHMO_SETTING(int, vae_layers, 2, closed(1, 16), Fixed, "actor / hitdvae: Transformer layers in each encoder and decoder")
+SUHMO_SETTING(double, kl_weight, 1e-5, at_least(0), Fixed, "actor / hitdvae: weight of the KL term (ACTOR's 1e-5)")
+// A window is pred_len frames, the length of ACTOR's positional table.
+SUHMO_SETTING(bool, chain_windows, true, unbounded(), Fixed,
+              "actor: beyond pred_len frames, decode the next window from the last frame generated with a fresh z; false: "
+              "generating more than pred_len frames is an error")

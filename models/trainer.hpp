@@ -1,4 +1,4 @@
-// One SUHMo training run: the generator, the three discriminators, their Adam optimisers, the
+// One SUHMo (GAN) training run: the generator, the three discriminators, their Adam optimisers, the
 // window sampler and the random state, advanced one iteration (one D step, then one G step, as
 // the paper and the authors' code do) at a time. checkpoint()/restore() capture all of it, so a
 // resumed run continues bit-for-bit (same seed and thread count).
@@ -15,6 +15,7 @@
 #include "losses/d_augment.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/config_table.hpp"
+#include "models/model_trainer.hpp"
 #include "models/discriminator.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/optim.hpp"
@@ -22,51 +23,22 @@
 SUHMO_BEGIN
 namespace models {
 
-/// How a run trains; the settings are the rows of models/train_settings.inc.
-struct TrainConfig {
-#define SUHMO_SETTING(type, name, default_value, range, on_resume, help) type name = default_value;
-#include "models/train_settings.inc"
-#undef SUHMO_SETTING
-
-  /// key=value lines, as ModelConfig::to_text.
-  std::string to_text() const;
-  /// Throws std::invalid_argument on a malformed, missing or unknown key or a value out of range.
-  static TrainConfig parse(const std::string& text);
-  /// Throws SettingError naming the setting when a value is out of range.
-  void validate() const;
-
-  static const std::vector<Setting<TrainConfig>>& settings();
-};
-
-struct StepStats {
-  std::int64_t iteration = 0;
-  int observed = 0;
-  int burn_in = 0;  ///< frames G free-ran before its graded frames in the G step
-  double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
-  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0, g_speed = 0;
-  double g_grad_norm = 0, d_grad_norm = 0;
-  /// Sequences the discriminator augmentation transformed: real and generated in the D step,
-  /// generated in the G step.
-  int augmented_real = 0, augmented_fake = 0, augmented_g = 0;
-  bool finite() const;
-};
-
-class Trainer {
+class Trainer final : public ModelTrainer {
  public:
   Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks);
 
-  StepStats step();
-  std::int64_t iteration() const { return iteration_; }
-  const ModelConfig& model_config() const { return model_; }
-  const TrainConfig& train_config() const { return train_; }
+  StepStats step() override;
+  std::int64_t iteration() const override { return iteration_; }
+  const ModelConfig& model_config() const override { return model_; }
+  const TrainConfig& train_config() const override { return train_; }
   Generator& generator() { return *generator_; }
   /// The weight average (TrainConfig::ema_decay), or the raw G when there is none.
-  Generator& averaged_generator() { return ema_generator_ ? *ema_generator_ : *generator_; }
+  Generator& averaged_generator() override { return ema_generator_ ? *ema_generator_ : *generator_; }
   Discriminators& discriminators() { return *discriminators_; }
 
-  nn::Checkpoint checkpoint() const;
+  nn::Checkpoint checkpoint() const override;
   /// Throws nn::CheckpointError when the checkpoint is not of this model.
-  void restore(const nn::Checkpoint& checkpoint);
+  void restore(const nn::Checkpoint& checkpoint) override;
 
  private:
   struct RealBatch {
@@ -95,8 +67,6 @@ class Trainer {
   std::int64_t iteration_ = 0;
 };
 
-/// Model kind written into checkpoints.
-inline constexpr const char* kCheckpointKind = "suhmo-gan";
 /// The checkpoint store of G's weight average (TrainConfig::ema_decay), when the run keeps one.
 inline constexpr const char* kAveragedGeneratorStore = "generator_ema";
 

@@ -105,6 +105,10 @@ const std::vector<OpRow>& op_table() {
       {"hinge_real", {{5, 1}}, {Domain::AwayFromPlusMinusOne}, [](auto& x) { return hinge_real(x[0]); }},
       {"hinge_fake", {{5, 1}}, {Domain::AwayFromPlusMinusOne}, [](auto& x) { return hinge_fake(x[0]); }},
       {"mse", {{3, 4}, {3, 4}}, {}, [](auto& x) { return mse(x[0], x[1]); }},
+      {"gaussian_sample", {{3, 4}, {3, 4}, {3, 4}}, {}, [](auto& x) { return gaussian_sample(x[0], x[1], x[2]); }},
+      {"kl_standard_normal", {{3, 4}, {3, 4}}, {}, [](auto& x) { return kl_standard_normal(x[0], x[1]); }},
+      {"kl_diag_gaussians", {{3, 4}, {3, 4}, {3, 4}, {3, 4}}, {},
+       [](auto& x) { return kl_diag_gaussians(x[0], x[1], x[2], x[3]); }},
       {"similarity_transform", {{3, 6}, {3, 4}}, {}, [](auto& x) { return similarity_transform(x[0], x[1]); }},
       // nn/ ops
       {"lstm_cell", {{2, 12}, {2, 6}, {12, 3}}, {}, [](auto& x) { return nn::lstm_cell(x[0], x[1], x[2]); }},
