@@ -8,6 +8,7 @@
 
 #include "models/config.hpp"
 #include "models/trainer.hpp"
+#include "data/npy.hpp"
 #include "nn/checkpoint.hpp"
 #include "test_reliability_util.hpp"
 
@@ -266,4 +267,34 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   exec_ok(resume_args(run, 4));
   CHECK(checkpoint_iteration(run / "snapshots" / "00000002") == 2);
   CHECK(checkpoint_iteration(run / "snapshots" / "00000004") == 4);
+}
+
+TEST_CASE("suhmo train --variant actor / hitdvae: a resumed run logs the same losses, and generate gives [S, N+1, 68, 2]",
+          "[reliability][variational]") {
+  for (const char* variant : {"actor", "hitdvae"}) {
+    const fs::path dir = temp_dir(std::string("vae_") + variant);
+    auto args = [&](const fs::path& run, long long iters) {
+      std::vector<std::string> a = train_args(run, iters, 3);
+      a.insert(a.end(), {"--variant", variant, "--embed", "8", "--latent", "4", "--vae-layers", "1"});
+      return a;
+    };
+    const fs::path straight = dir / "straight", resumed = dir / "resumed";
+    exec_ok(args(straight, 6));
+    exec_ok(args(resumed, 3));
+    exec_ok(resume_args(resumed, 6, 3));
+    INFO(variant);
+    const std::vector<std::string> rows = loss_rows(straight);
+    REQUIRE(rows.size() == 7);
+    CHECK(rows[0] == "iteration,loss,reconstruction,kl,grad_norm");
+    CHECK(loss_rows(resumed) == rows);
+    fs::path ref;  // frame 0 of a training track
+    for (const auto& e : fs::directory_iterator(tiny_data()))
+      if (e.path().extension() == ".npy") ref = e.path();
+    REQUIRE(!ref.empty());
+    const fs::path out = dir / "gen.npy";
+    exec_ok({"generate", "--model", straight.string(), "--reference", ref.string(), "--frames", "20", "--samples", "2", "--out",
+             out.string(), "--threads", "1"});
+    const data::NpyArray a = data::read_npy(out.string());
+    CHECK(a.shape == std::vector<std::size_t>{2, 21, 68, 2});
+  }
 }
