@@ -77,8 +77,10 @@ const std::vector<BaselineReset> kBaselineResets{
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps"}},  // the paper's output: velocity modes instead
     {"adversarial", "0", {"lambda_speed"}},
     // The variational baselines: none of SUHMo's generator or GAN training options apply.
-    {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "lambda_speed", "burn_in"}},
-    {"variant", "hitdvae", {"velocity_modes", "mean_reversion", "anchor_input", "lambda_speed", "burn_in"}},
+    {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
+                          "scaled_steps", "lambda_speed", "burn_in"}},
+    {"variant", "hitdvae", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
+                            "scaled_steps", "lambda_speed", "burn_in"}},
 };
 
 /// Sets `key` in whichever configuration has it; false when neither does.

@@ -195,13 +195,12 @@ if BAR_MODELS and results.get("l2only"):
             P(f"| {label[name]} seed {i + 1} | " + " | ".join(row) + f" | {met} of {len(checks)} |")
     P("")
 
-NI = "not implemented"
 P("## Table 1: model comparison (metrics over the last 40 generated frames)")
 P("")
 P("| Method | FMD_40 @40 | FLD @40 | t-FMD_40 @40 | FMD_40 @80 | FLD @80 | t-FMD_40 @80 |")
 P("|---|---|---|---|---|---|---|")
-P(f"| HiT-DVAE | {NI} | | | | | |")
-P(f"| ACTOR | {NI} | | | | | |")
+P("| HiT-DVAE | one seed, current protocol: docs/baselines.md | | | | | |")
+P("| ACTOR | one seed, current protocol: docs/baselines.md | | | | | |")
 for name in ["delta", "l2only", "rnn", "transformer"]:
     cells = [cell(name, f, k) for f in (40, 80) for k in ("FMD_40", "FLD", "t-FMD_40")]
     P(f"| {label[name]} | " + " | ".join(cells) + " |")
@@ -385,7 +384,7 @@ P("- FLD scores single frames: here it measures how much a model deforms the ref
 P(f"- Standard deviations over {settings.get('seeds')} seed(s) are crude; differences inside them are reported as "
   "inconclusive (with one seed there is no standard deviation at all).")
 P("- The time budget is wall clock: on a machine shared with other jobs, runs get fewer iterations.")
-P("- HiT-DVAE and ACTOR are not implemented (a later issue); their rows are placeholders.")
+P("- HiT-DVAE and ACTOR are not in `scripts/reproduce.sh` yet; their one-seed rows are in docs/baselines.md.")
 P("")
 P("NOTES_PLACEHOLDER")
 print("\n".join(out))
