@@ -288,7 +288,7 @@ TEST_CASE("suhmo train --variant actor / hitdvae: a resumed run logs the same lo
     CHECK(rows[0] == "iteration,loss,reconstruction,kl,grad_norm");
     CHECK(loss_rows(resumed) == rows);
     fs::path ref;  // frame 0 of a training track
-    for (const auto& e : fs::directory_iterator(tiny_data()))
+    for (const auto& e : fs::directory_iterator(fs::path(tiny_data()) / "train"))
       if (e.path().extension() == ".npy") ref = e.path();
     REQUIRE(!ref.empty());
     const fs::path out = dir / "gen.npy";
