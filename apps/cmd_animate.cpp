@@ -1,14 +1,17 @@
 // suhmo animate: animate a still photo with generated head motion.
 //
 //   suhmo animate --image PHOTO --model RUNDIR --frames N [--samples S] [--seed K] [--fps 25]
-//                 --out OUT.gif [--landmarks-out TRACK.npy] [--predictor PATH] [--size 512]
+//                 --out OUT.gif|OUT.mp4|OUT.webm [--compare] [--draw-landmarks] [--json STATS.json]
+//                 [--landmarks-out TRACK.npy] [--predictor PATH] [--size 512]
 //
-// The photo's 68 landmarks (dlib, largest face) are the single reference pose; SUHMo generates
-// N frames of motion from it (S independent samples, side by side in the GIF), and the photo is
-// warped to follow each frame (media/animate.hpp: piecewise-affine warp over a fixed Delaunay
-// mesh of the landmarks plus border points, bilinear sampling). The landmark track, in the
-// photo's pixels, is [S, N+1, 68, 2] float32, frame 0 being the photo's own landmarks.
-// Both outputs are written to temp names and renamed when complete.
+// The photo's 68 landmarks (dlib; the photo must show exactly one face) are the single reference
+// pose; SUHMo generates N frames of motion from it (S independent samples, side by side), and the
+// photo is warped to follow each frame (media/animate.hpp: piecewise-affine warp over a fixed
+// Delaunay mesh of the landmarks plus border points, bilinear sampling, folds prevented). The
+// frames are encoded as they are made (apps/animation_output.hpp). The landmark track, in the
+// photo's pixels, is [S, N+1, 68, 2] float32, frame 0 being the photo's own landmarks; --json
+// reports the fold prevention per frame. All outputs are written to temp names and renamed when
+// all are complete.
 //
 // Needs the extraction support (target suhmo_extract, SUHMO_HAVE_EXTRACT); without it the
 // command is still listed and says so.
@@ -23,6 +26,7 @@
 #include "apps/command.hpp"
 
 #ifdef SUHMO_HAVE_EXTRACT
+#include "apps/animation_output.hpp"
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "io/atomic_file.hpp"
@@ -45,6 +49,14 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw UsageError(message);
 }
 
+void check_output(const std::string& out, long long w, long long h, long long frames) {
+  try {
+    suhmo::cli::check_animation_output("--out", out, w, h, frames);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
+  }
+}
+
 // The extraction library names its model flag --model; here that flag is the run directory.
 std::string predictor_message(std::string m) {
   for (size_t at = m.find("--model"); at != std::string::npos; at = m.find("--model", at + 11)) m.replace(at, 7, "--predictor");
@@ -59,13 +71,16 @@ int run_animate(int argc, char** argv) {
     ("model", "run directory (or checkpoint file) of a trained model", cxxopts::value<std::string>())
     ("checkpoint", suhmo::cli::kCheckpointHelp, cxxopts::value<std::string>())
     ("frames", "frames to generate after the photo's own pose", cxxopts::value<int>()->default_value("100"))
-    ("samples", "independent motions, side by side in the GIF", cxxopts::value<int>()->default_value("1"))
+    ("samples", "independent motions, side by side", cxxopts::value<int>()->default_value("1"))
     ("seed", "random seed (partner transforms)", cxxopts::value<unsigned long long>()->default_value("1"))
     ("random-velocity", "start with the authors' random initial drift instead of zero velocity")
-    ("fps", "GIF frame rate (the model's motion is 25 fps; other rates play it faster or slower)", cxxopts::value<double>()->default_value("25"))
-    ("size", "longer side of each GIF panel at most this many pixels (0 = the photo's size)", cxxopts::value<int>()->default_value("512"))
-    ("draw-landmarks", "overlay the driving landmarks on the warped photo")
-    ("out", "output animated .gif", cxxopts::value<std::string>())
+    ("fps", "output frame rate (the model's motion is 25 fps; other rates play it faster or slower)", cxxopts::value<double>()->default_value("25"))
+    ("size", "longer side of each panel at most this many pixels (0 = the photo's size)", cxxopts::value<int>()->default_value("512"))
+    ("draw-landmarks", "overlay the driving landmarks on the warped photo (and the photo's own on the --compare panel)")
+    ("compare", "put the still photo in a panel before the animated ones")
+    ("allow-folds", "warp without fold prevention (to see what it prevents)")
+    ("out", "output animation: .gif, .mp4 (H.264) or .webm (VP9)", cxxopts::value<std::string>())
+    ("json", "also write statistics (fold prevention per frame, encoder) to this .json", cxxopts::value<std::string>())
     ("landmarks-out", "also write the landmark track, .npy float32 [samples, frames+1, 68, 2] in photo pixels", cxxopts::value<std::string>())
     ("predictor", "dlib shape_predictor_68_face_landmarks.dat (default: $SUHMO_DLIB_MODEL or libdlib-data's)", cxxopts::value<std::string>())
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
@@ -79,8 +94,12 @@ int run_animate(int argc, char** argv) {
   for (const char* f : {"image", "model", "out"}) require(a.count(f) > 0, std::string("--") + f + " is required");
   const std::string image = a["image"].as<std::string>(), model = a["model"].as<std::string>();
   const std::string out = a["out"].as<std::string>();
-  require(media::lower_extension(out) == ".gif", "--out must name a .gif file, got '" + out + "'");
-  std::string track_out;
+  check_output(out, 0, 0, 0);  // the extension and the encoder, before anything slow
+  std::string track_out, json_out;
+  if (a.count("json")) {
+    json_out = a["json"].as<std::string>();
+    require(media::lower_extension(json_out) == ".json", "--json must name a .json file, got '" + json_out + "'");
+  }
   if (a.count("landmarks-out")) {
     track_out = a["landmarks-out"].as<std::string>();
     require(media::lower_extension(track_out) == ".npy", "--landmarks-out must name a .npy file, got '" + track_out + "'");
@@ -109,6 +128,9 @@ int run_animate(int argc, char** argv) {
     throw std::runtime_error(predictor_message(e.what()));
   }
   if (ex.track.rows() < 1 || !ex.track.row(0).allFinite()) throw std::runtime_error("no face found in " + image);
+  if (ex.boxes[0].detections > 1)
+    throw std::runtime_error(image + ": " + std::to_string(ex.boxes[0].detections) +
+                             " faces found; animate needs a photo of one face (crop it)");
   if (ex.report.width != photo.width() || ex.report.height != photo.height())
     throw std::runtime_error(image + ": decoded as " + std::to_string(ex.report.width) + "x" + std::to_string(ex.report.height) +
                              " by FFmpeg but " + std::to_string(photo.width()) + "x" + std::to_string(photo.height()) +
@@ -126,10 +148,14 @@ int run_animate(int argc, char** argv) {
   media::PhotoAnimationOptions po;
   po.max_side = size;
   po.draw_landmarks = a.count("draw-landmarks") > 0;
+  po.compare = a.count("compare") > 0;
+  po.prevent_folds = a.count("allow-folds") == 0;
   const media::PhotoAnimation anim(photo, {reference.data(), static_cast<size_t>(reference.size())}, tracks, po);
+  check_output(out, anim.width(), anim.height(), anim.frames());
 
-  // The track goes to its temp name first, so a failing GIF leaves neither output behind.
-  std::unique_ptr<suhmo::io::AtomicFile> track_file;
+  // The track and the statistics go to temp names first, so a failing animation leaves no output behind.
+  std::unique_ptr<suhmo::io::AtomicFile> track_file, json_file;
+  if (!json_out.empty()) json_file = std::make_unique<suhmo::io::AtomicFile>(json_out);
   if (!track_out.empty()) {
     track_file = std::make_unique<suhmo::io::AtomicFile>(track_out);
     std::vector<float> buffer;
@@ -140,17 +166,58 @@ int run_animate(int argc, char** argv) {
     track_file->write(suhmo::data::encode_npy(
         {static_cast<size_t>(samples), static_cast<size_t>(frames + 1), 68, 2}, buffer.data()));
   }
-  const media::PhotoAnimationReport rep = media::write_photo_animation_gif(out, anim, fps);
+  suhmo::cli::AnimationOutput video(out, anim.width(), anim.height(), fps);
+  std::vector<media::FoldReport> folds;
+  std::string per_frame;
+  int max_requested = 0, max_folds = 0, frames_clamped = 0;
+  for (int t = 0; t < anim.frames(); ++t) {
+    video.add_frame(anim.frame(t, &folds));
+    bool clamped = false;
+    std::string req, fin, moved, shift;
+    for (size_t s = 0; s < folds.size(); ++s) {
+      const media::FoldReport& f = folds[s];
+      max_requested = std::max(max_requested, f.requested_folds);
+      max_folds = std::max(max_folds, f.folds);
+      clamped = clamped || f.moved_points > 0;
+      const char* sep = s == 0 ? "" : ", ";
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.3f", f.max_shift);
+      req += sep + std::to_string(f.requested_folds), fin += sep + std::to_string(f.folds);
+      moved += sep + std::to_string(f.moved_points), shift += sep + std::string(buf);
+    }
+    frames_clamped += clamped;
+    per_frame += std::string(t == 0 ? "" : ",\n") + "    {\"frame\": " + std::to_string(t) + ", \"requested_folds\": [" + req +
+                 "], \"folds\": [" + fin + "], \"moved_points\": [" + moved + "], \"max_shift_px\": [" + shift + "]}";
+  }
+  if (json_file) {
+    auto quoted = [](const std::string& v) {
+      std::string q = "\"";
+      for (char c : v) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+      return q + "\"";
+    };
+    json_file->write("{\n  \"image\": " + quoted(image) + ",\n  \"output\": " + quoted(out) + ",\n  \"format\": " +
+                     quoted(video.description()) + ",\n  \"frames\": " + std::to_string(anim.frames()) +
+                     ",\n  \"width\": " + std::to_string(anim.width()) + ",\n  \"height\": " + std::to_string(anim.height()) +
+                     ",\n  \"samples\": " + std::to_string(samples) + ",\n  \"fold_prevention\": " +
+                     (po.prevent_folds ? "true" : "false") + ",\n  \"max_requested_folds\": " + std::to_string(max_requested) +
+                     ",\n  \"max_folds\": " + std::to_string(max_folds) + ",\n  \"frames_with_moved_points\": " +
+                     std::to_string(frames_clamped) + ",\n  \"per_frame\": [\n" + per_frame + "\n  ]\n}\n");
+  }
+  video.close();
   if (track_file) track_file->commit();
+  if (json_file) json_file->commit();
 
   std::printf("face in %s: box %ldx%ld px at (%ld, %ld)\n", image.c_str(), ex.boxes[0].right - ex.boxes[0].left + 1,
               ex.boxes[0].bottom - ex.boxes[0].top + 1, ex.boxes[0].left, ex.boxes[0].top);
-  std::printf("wrote %s: %d frames, %dx%d (%d sample%s, %s model)\n", out.c_str(), rep.frames, rep.width, rep.height, samples,
-              samples == 1 ? "" : "s", suhmo::models::to_string(g.config.variant));
+  std::printf("wrote %s: %d frames, %dx%d, %s (%d sample%s, %s model)\n", out.c_str(), anim.frames(), anim.width(),
+              anim.height(), video.description().c_str(), samples, samples == 1 ? "" : "s",
+              suhmo::models::to_string(g.config.variant));
   if (!track_out.empty()) std::printf("wrote %s: [%d, %d, 68, 2] float32, photo pixels\n", track_out.c_str(), samples, frames + 1);
-  if (rep.max_folded_triangles > 0)
-    std::fprintf(stderr, "note: the warp folds (up to %d triangles flip) where the motion is large; see docs/media.md\n",
-                 rep.max_folded_triangles);
+  if (!json_out.empty()) std::printf("wrote %s\n", json_out.c_str());
+  if (max_requested > 0)
+    std::printf("folds: the motion would flip up to %d warp triangles; %s (%d of %d frames corrected)\n", max_requested,
+                po.prevent_folds ? "prevented by moving the offending points" : "left as they are (--allow-folds)",
+                frames_clamped, anim.frames());
   return 0;
 }
 
@@ -165,4 +232,4 @@ int run_animate(int, char**) {
 
 }  // namespace
 
-SUHMO_COMMAND("animate", "animate a still photo with generated head motion (face warp) into a GIF", run_animate);
+SUHMO_COMMAND("animate", "animate a still photo with generated head motion (face warp) into a GIF or a video", run_animate);

@@ -1,11 +1,14 @@
 // suhmo generate: head motion from one reference pose with a trained model.
 #include <cmath>
 #include <cstdio>
+#include <utility>
+#include <vector>
 
+#include "apps/animation_output.hpp"
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "data/preprocess.hpp"
-#include "media/gif.hpp"
+#include "media/image_io.hpp"
 #include "media/render.hpp"
 #include "models/animator.hpp"
 
@@ -47,7 +50,8 @@ int run_generate(int argc, char** argv) {
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
     ("out", "output .npy, float32 [samples, frames+1, 68, 2]", cxxopts::value<std::string>())
     ("gif", "also draw the samples side by side into this animated .gif (25 fps)", cxxopts::value<std::string>())
-    ("gif-size", "panel size in pixels of --gif", cxxopts::value<int>()->default_value("192"))
+    ("video", "also draw them into this .mp4 (H.264) or .webm (VP9) video (25 fps)", cxxopts::value<std::string>())
+    ("gif-size", "panel size in pixels of --gif and --video", cxxopts::value<int>()->default_value("192"))
     ("h,help", "show this help");
   // clang-format on
   auto a = parse_strict(opts, argc, argv);
@@ -63,14 +67,21 @@ int run_generate(int argc, char** argv) {
   set_threads(a["threads"].as<int>());
   const std::string out = a["out"].as<std::string>();
   if (out.size() < 4 || out.substr(out.size() - 4) != ".npy") throw UsageError("--out must end in .npy, got '" + out + "'");
-  const std::string gif = a.count("gif") ? a["gif"].as<std::string>() : "";
+  // Drawings of the motion, checked before generating, so a bad flag costs no time.
+  std::vector<std::pair<std::string, std::string>> drawings;  // flag, file
+  for (const char* flag : {"gif", "video"})
+    if (a.count(flag)) drawings.emplace_back(std::string("--") + flag, a[flag].as<std::string>());
   const int gif_size = a["gif-size"].as<int>();
-  if (!gif.empty()) {  // checked before generating, so a bad flag costs no time
-    if (gif.size() < 4 || gif.substr(gif.size() - 4) != ".gif") throw UsageError("--gif must end in .gif, got '" + gif + "'");
+  for (const auto& [flag, file] : drawings) {
+    const std::string ext = media::lower_extension(file);
+    if (flag == "--gif" ? ext != ".gif" : !(ext == ".mp4" || ext == ".webm"))
+      throw UsageError(flag + (flag == "--gif" ? " must end in .gif" : " must end in .mp4 or .webm") + ", got '" + file + "'");
     require_range("gif-size", gif_size, 16, 2048);
-#ifndef SUHMO_HAVE_GIFLIB
-    throw UsageError("--gif needs a build with GIF support (SUHMO_WITH_MEDIA=ON and libgif-dev)");
-#endif
+    try {
+      check_animation_output(flag, file, static_cast<long long>(gif_size) * samples, gif_size, frames + 1);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
   }
 
   Eigen::RowVectorXd reference = read_pose(a["reference"].as<std::string>(), a["frame"].as<long long>(), "--reference");
@@ -94,14 +105,16 @@ int run_generate(int argc, char** argv) {
   for (float v : buffer)
     if (!std::isfinite(v)) throw std::runtime_error("the model produced non-finite coordinates; nothing was written");
   data::write_npy(out, {static_cast<std::size_t>(samples), static_cast<std::size_t>(frames + 1), 68, 2}, buffer.data());
-  if (!gif.empty()) {  // the same drawing as `suhmo render --input OUT --out GIF --size N`
+  std::vector<std::string> drawn;
+  for (const auto& [flag, file] : drawings) {  // the same drawing as `suhmo render --input OUT --out FILE --size N`
     media::RenderOptions ro;
     ro.panel_width = ro.panel_height = gif_size;
     ro.style.line_width = std::max(1.0, gif_size / 160.0);
     const media::Renderer r(seqs, ro);
-    media::GifWriter w(gif, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), media::gif_delay_for_fps(25));
+    AnimationOutput w(file, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), 25);
     for (int t = 0; t < r.frames(); ++t) w.add_frame(r.frame(t));
     w.close();
+    drawn.push_back(file + " (" + w.description() + ")");
   }
 
   // A short summary: does the face keep its size, does it move, do the samples differ?
@@ -121,7 +134,7 @@ int run_generate(int argc, char** argv) {
       spread += (seqs[i] - seqs[j]).rowwise().norm().mean() / std::sqrt(68.0) / iod0;
   std::printf("wrote %s: %d samples x %d frames (%s model, checkpoint %s: %s)\n", out.c_str(), samples, frames + 1,
               models::to_string(g.config.variant), chosen.description.c_str(), chosen.file.c_str());
-  if (!gif.empty()) std::printf("wrote %s\n", gif.c_str());
+  for (const std::string& d : drawn) std::printf("wrote %s\n", d.c_str());
   std::printf("  inter-ocular distance / reference: %.2f .. %.2f\n", iod_min, iod_max);
   std::printf("  mean landmark speed: %.4f IOD per frame\n", speed);
   if (pairs > 0) std::printf("  mean distance between samples: %.3f IOD\n", spread / pairs);

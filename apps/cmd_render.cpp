@@ -7,7 +7,8 @@
 // The input is [T, 68, 2], [T, 136], [S, T, 68, 2] (S samples, as `suhmo generate` writes) or
 // [68, 2]. OUT decides the output: a folder (one PNG per frame, or per sample with
 // --motion-map), a .png (contact sheet: samples as rows, every k-th frame as columns; with
-// --motion-map the maps side by side) or a .gif (samples side by side, 1-based frame counter).
+// --motion-map the maps side by side) or an animation: .gif, .mp4 or .webm (samples side by side,
+// 1-based frame counter; apps/animation_output.hpp).
 // With --background the landmarks are pixels of that photo; otherwise one viewport is fitted
 // over all the selected samples and frames.
 #include <cxxopts.hpp>
@@ -17,10 +18,10 @@
 #include <optional>
 #include <string>
 
+#include "apps/animation_output.hpp"
 #include "apps/command.hpp"
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
-#include "media/gif.hpp"
 #include "media/image_io.hpp"
 #include "media/render.hpp"
 
@@ -30,7 +31,7 @@ namespace fs = std::filesystem;
 namespace media = suhmo::media;
 using suhmo::cli::UsageError;
 
-enum class OutKind { kFolder, kSheet, kGif };
+enum class OutKind { kFolder, kSheet, kAnimation };
 
 struct Args {
   std::string input, out, background;
@@ -47,9 +48,9 @@ cxxopts::Options make_options() {
   cxxopts::Options o("suhmo render", "Draw landmark sequences as PNG frames, a contact sheet, a GIF or motion maps");
   o.add_options()                                                                                           //
       ("input", "landmarks .npy: [T,68,2], [T,136], [S,T,68,2] or [68,2]", cxxopts::value<std::string>())   //
-      ("out", "output folder (PNG per frame), .png (contact sheet) or .gif", cxxopts::value<std::string>())  //
+      ("out", "output folder (PNG per frame), .png (contact sheet), or .gif / .mp4 / .webm (animation)", cxxopts::value<std::string>())  //
       ("size", "panel size in pixels (default 256; with --background: the photo's size)", cxxopts::value<int>())  //
-      ("fps", "GIF frame rate", cxxopts::value<double>()->default_value("25"))                                //
+      ("fps", "animation frame rate", cxxopts::value<double>()->default_value("25"))                                //
       ("motion-map", "draw motion maps (one per sample) instead of frames")                                  //
       ("motion-map-weighting", "ema (paper) or linear (authors' code)", cxxopts::value<std::string>()->default_value("ema"))  //
       ("background", "photo (PNG/JPEG) to draw on; coordinates are its pixels", cxxopts::value<std::string>())  //
@@ -63,13 +64,21 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw UsageError(message);
 }
 
+void check_output(const std::string& out, long long w, long long h, long long frames) {
+  try {
+    suhmo::cli::check_animation_output("--out", out, w, h, frames);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
+  }
+}
+
 OutKind output_kind(const std::string& out) {
   const std::string ext = media::lower_extension(out);
   if (ext == ".png") return OutKind::kSheet;
-  if (ext == ".gif") return OutKind::kGif;
+  if (suhmo::cli::is_animation_path(out)) return OutKind::kAnimation;
   std::error_code ec;
   if (ext.empty() || out.back() == '/' || fs::is_directory(out, ec)) return OutKind::kFolder;
-  throw UsageError("--out '" + out + "': unknown extension '" + ext + "' (use a folder, .png or .gif)");
+  throw UsageError("--out '" + out + "': unknown extension '" + ext + "' (use a folder, .png, .gif, .mp4 or .webm)");
 }
 
 long parse_index(const std::string& text, const std::string& whole) {
@@ -96,7 +105,7 @@ void parse_frames(const std::string& spec, Args& a) {
 Args parse(const cxxopts::ParseResult& r) {
   Args a;
   require(r.count("input") == 1, "--input FILE.npy is required");
-  require(r.count("out") == 1, "--out OUT is required (a folder, .png or .gif)");
+  require(r.count("out") == 1, "--out OUT is required (a folder, .png, .gif, .mp4 or .webm)");
   a.input = r["input"].as<std::string>();
   a.out = r["out"].as<std::string>();
   require(!a.out.empty(), "--out is empty");
@@ -112,7 +121,8 @@ Args parse(const cxxopts::ParseResult& r) {
   require(w == "ema" || w == "linear", "--motion-map-weighting must be ema or linear, got '" + w + "'");
   a.weighting = w == "ema" ? media::MotionWeighting::kEma : media::MotionWeighting::kLinear;
   require(a.motion_map || r.count("motion-map-weighting") == 0, "--motion-map-weighting needs --motion-map");
-  require(!(a.motion_map && a.kind == OutKind::kGif), "--motion-map gives still images: use a .png or a folder");
+  require(!(a.motion_map && a.kind == OutKind::kAnimation), "--motion-map gives still images: use a .png or a folder");
+  if (a.kind == OutKind::kAnimation) check_output(a.out, 0, 0, 0);  // extension and encoder, before reading anything
   if (r.count("background")) a.background = r["background"].as<std::string>();
   require(!(a.motion_map && !a.background.empty()), "--background is not used with --motion-map (maps are drawn on black)");
   if (r.count("samples")) {
@@ -170,10 +180,14 @@ std::string numbered(const std::string& dir, const char* stem, int i, int width)
   return (fs::path(dir) / (std::string(stem) + "_" + digits + ".png")).string();
 }
 
-void write_gif(const media::Renderer& r, const Args& a) {
-  media::GifWriter gif(a.out, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), media::gif_delay_for_fps(a.fps));
-  for (int t = 0; t < r.frames(); ++t) gif.add_frame(r.frame(t));
-  gif.close();
+// Frame by frame into the GIF or video; returns what was written.
+std::string write_animation(const media::Renderer& r, const Args& a) {
+  const int w = r.panel(0, 0).width() * r.samples(), h = r.panel(0, 0).height();
+  check_output(a.out, w, h, r.frames());
+  suhmo::cli::AnimationOutput out(a.out, w, h, a.fps);
+  for (int t = 0; t < r.frames(); ++t) out.add_frame(r.frame(t));
+  out.close();
+  return out.description();
 }
 
 int run_render(int argc, char** argv) {
@@ -191,8 +205,9 @@ int run_render(int argc, char** argv) {
   mm.weighting = a.weighting;
 
   int written = 0;
-  if (a.kind == OutKind::kGif) {
-    write_gif(r, a);
+  std::string what;
+  if (a.kind == OutKind::kAnimation) {
+    what = ", " + write_animation(r, a);
     written = 1;
   } else if (a.kind == OutKind::kSheet) {
     media::write_png(a.out, a.motion_map ? r.motion_maps(mm) : r.contact_sheet());
@@ -205,11 +220,11 @@ int run_render(int argc, char** argv) {
       media::write_png(numbered(a.out, a.motion_map ? "motion_map" : "frame", i, width),
                        a.motion_map ? r.motion_map_panel(i, mm) : r.frame(i));
   }
-  std::fprintf(stderr, "suhmo render: %d sample(s) x %d frame(s) -> %s (%d file%s)\n", r.samples(), r.frames(),
-               a.out.c_str(), written, written == 1 ? "" : "s");
+  std::fprintf(stderr, "suhmo render: %d sample(s) x %d frame(s) -> %s (%d file%s%s)\n", r.samples(), r.frames(),
+               a.out.c_str(), written, written == 1 ? "" : "s", what.c_str());
   return 0;
 }
 
 }  // namespace
 
-SUHMO_COMMAND("render", "draw landmark .npy files as PNG frames, a contact sheet, a GIF or motion maps", run_render);
+SUHMO_COMMAND("render", "draw landmark .npy files as PNG frames, a contact sheet, a GIF or video, or motion maps", run_render);

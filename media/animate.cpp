@@ -1,11 +1,10 @@
-// Photo animation by a fixed-mesh piecewise-affine warp (see animate.hpp).
+// Photo animation by a fixed-mesh piecewise-affine warp with fold prevention (see animate.hpp).
 #include "media/animate.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "media/gif.hpp"
 
 namespace suhmo::media {
 
@@ -43,6 +42,7 @@ FaceMeshWarp::FaceMeshWarp(Image photo, std::span<const double> reference136, st
   reference_.insert(reference_.end(), border_.begin(), border_.end());
   triangles_ = delaunay_triangulation(reference_);
   if (triangles_.empty()) throw std::invalid_argument("FaceMeshWarp: the reference landmarks are degenerate");
+  for (const Triangle& t : triangles_) reference_area_.push_back(cross(reference_[t.a], reference_[t.b], reference_[t.c]));
 }
 
 std::vector<Point2> FaceMeshWarp::destination(std::span<const double> frame136) const {
@@ -51,15 +51,95 @@ std::vector<Point2> FaceMeshWarp::destination(std::span<const double> frame136) 
   return d;
 }
 
-int FaceMeshWarp::folded_triangles(std::span<const double> frame136) const {
-  const std::vector<Point2> d = destination(frame136);
+int FaceMeshWarp::count_folds(const std::vector<Point2>& d, double min_area_ratio, std::vector<unsigned char>* offending) const {
   int n = 0;
-  for (const Triangle& t : triangles_) n += cross(d[t.a], d[t.b], d[t.c]) <= 1e-9;  // reference ones are > 0
+  for (size_t i = 0; i < triangles_.size(); ++i) {
+    const Triangle& t = triangles_[i];
+    if (cross(d[t.a], d[t.b], d[t.c]) > std::max(1e-9, min_area_ratio * reference_area_[i])) continue;
+    ++n;
+    if (offending != nullptr)
+      for (int v : {t.a, t.b, t.c})
+        if (v < kNumLandmarks) (*offending)[v] = 1;  // border points are fixed
+  }
   return n;
 }
 
-Image FaceMeshWarp::warp(std::span<const double> frame136) const {
-  const std::vector<Point2> dst = destination(frame136);
+int FaceMeshWarp::folded_triangles(std::span<const double> frame136) const { return count_folds(destination(frame136), 0, nullptr); }
+
+namespace {
+
+// Least-squares similarity (scale, rotation, translation; no reflection) taking `from` onto `to`
+// (the first `n` points of each), applied to every point of `from`.
+std::vector<Point2> similarity_image(const std::vector<Point2>& from, const std::vector<Point2>& to, int n) {
+  double fx = 0, fy = 0, tx = 0, ty = 0;
+  for (int i = 0; i < n; ++i) fx += from[i].x, fy += from[i].y, tx += to[i].x, ty += to[i].y;
+  fx /= n, fy /= n, tx /= n, ty /= n;
+  double a = 0, b = 0, norm = 0;  // to - tc ~ [a -b; b a] (from - fc)
+  for (int i = 0; i < n; ++i) {
+    const double px = from[i].x - fx, py = from[i].y - fy, qx = to[i].x - tx, qy = to[i].y - ty;
+    a += px * qx + py * qy;
+    b += px * qy - py * qx;
+    norm += px * px + py * py;
+  }
+  a /= norm, b /= norm;
+  std::vector<Point2> out(from.size());
+  for (size_t i = 0; i < from.size(); ++i) {
+    const double px = from[i].x - fx, py = from[i].y - fy;
+    out[i] = {tx + a * px - b * py, ty + b * px + a * py};
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Point2> FaceMeshWarp::fold_free_destination(std::span<const double> frame136, FoldReport* report) const {
+  const std::vector<Point2> requested = destination(frame136);
+  std::vector<Point2> d = requested;
+  std::vector<unsigned char> offending(d.size(), 0);
+  const int requested_folds = count_folds(d, 0, nullptr);
+  // Stage 1 pulls offending vertices towards the rigidly moved reference face (its triangles
+  // keep their orientation), stage 2 towards the reference itself (for a rigid motion that
+  // folds against the fixed border); each step keeps 60 % of the remaining offset, and 40
+  // steps leave 1e-9 of it. Stage 3 snaps what is left onto the reference: a triangle whose
+  // landmarks all sit at the reference is the reference triangle, so it ends with no fold.
+  const std::vector<Point2> rigid = similarity_image(reference_, requested, kNumLandmarks);
+  for (const std::vector<Point2>* target : {&rigid, &reference_})
+    for (int step = 0; step < 40; ++step) {
+      std::fill(offending.begin(), offending.end(), 0);
+      if (count_folds(d, kMinAreaRatio, &offending) == 0) break;
+      for (int v = 0; v < kNumLandmarks; ++v)
+        if (offending[v]) d[v] = {(*target)[v].x + 0.6 * (d[v].x - (*target)[v].x), (*target)[v].y + 0.6 * (d[v].y - (*target)[v].y)};
+    }
+  for (int step = 0; step <= kNumLandmarks; ++step) {
+    std::fill(offending.begin(), offending.end(), 0);
+    if (count_folds(d, kMinAreaRatio, &offending) == 0) break;
+    for (int v = 0; v < kNumLandmarks; ++v)
+      if (offending[v]) d[v] = reference_[v];
+  }
+  if (report != nullptr) {
+    *report = FoldReport{};
+    report->requested_folds = requested_folds;
+    report->folds = count_folds(d, 0, nullptr);
+    for (int v = 0; v < kNumLandmarks; ++v) {
+      const double shift = std::hypot(d[v].x - requested[v].x, d[v].y - requested[v].y);
+      if (shift > 1e-6) ++report->moved_points;
+      report->max_shift = std::max(report->max_shift, shift);
+    }
+  }
+  return d;
+}
+
+Image FaceMeshWarp::warp(std::span<const double> frame136, bool prevent_folds, FoldReport* report) const {
+  if (prevent_folds) return warp_points(fold_free_destination(frame136, report));
+  std::vector<Point2> d = destination(frame136);
+  if (report != nullptr) {
+    *report = FoldReport{};
+    report->requested_folds = report->folds = count_folds(d, 0, nullptr);
+  }
+  return warp_points(d);
+}
+
+Image FaceMeshWarp::warp_points(const std::vector<Point2>& dst) const {
   const std::vector<Point2>& src = reference_;
   const int w = photo_.width(), h = photo_.height();
   Image out(w, h);
@@ -164,39 +244,32 @@ PhotoAnimation::PhotoAnimation(const Image& photo, std::span<const double> refer
             }(),
             all_points(tracks_)) {}
 
-Image PhotoAnimation::frame(int t) const {
+Image PhotoAnimation::frame(int t, std::vector<FoldReport>* folds) const {
   if (t < 0 || t >= frames()) throw std::out_of_range("PhotoAnimation::frame: t out of range");
   const int pw = panel_width(), ph = panel_height();
-  Image out(pw * samples(), ph);
-  for (int s = 0; s < samples(); ++s) {
+  const FaceStyle style{std::max(1.0, ph / 256.0), 0, 0.8f};
+  Image out(width(), ph);
+  int at = 0;
+  if (opt_.compare) {
+    Image still_panel = warp_.photo();
+    if (opt_.draw_landmarks) {
+      std::vector<double> ref;
+      for (int i = 0; i < kNumLandmarks; ++i) ref.push_back(warp_.reference_points()[i].x), ref.push_back(warp_.reference_points()[i].y);
+      draw_face(still_panel, ref, pixel_viewport(1.0), style);
+    }
+    out.blit(still_panel, 0, 0);
+    at = 1;
+  }
+  if (folds != nullptr) folds->assign(samples(), FoldReport{});
+  for (int s = 0; s < samples(); ++s, ++at) {
     const std::span<const double> f(tracks_[s].row(t).data(), static_cast<size_t>(kFrameDim));
-    Image panel = warp_.warp(f);
-    if (opt_.draw_landmarks) draw_face(panel, f, pixel_viewport(1.0), FaceStyle{std::max(1.0, ph / 256.0), 0, 0.8f});
-    out.blit(panel, s * pw, 0);
-    if (s > 0) fill_rect(out, s * pw, 0, s * pw + 1, ph, kWhite);
+    Image panel = warp_.warp(f, opt_.prevent_folds, folds != nullptr ? &(*folds)[s] : nullptr);
+    if (opt_.draw_landmarks) draw_face(panel, f, pixel_viewport(1.0), style);
+    out.blit(panel, at * pw, 0);
+    if (at > 0) fill_rect(out, at * pw, 0, at * pw + 1, ph, kWhite);
   }
   if (opt_.frame_counter && frames() > 1) label(out, std::to_string(t + 1) + "/" + std::to_string(frames()), ph >= 192 ? 2 : 1);
   return out;
-}
-
-int PhotoAnimation::max_folded_triangles() const {
-  int worst = 0;
-  for (const TrackMatrix& m : tracks_)
-    for (Eigen::Index t = 0; t < m.rows(); ++t)
-      worst = std::max(worst, warp_.folded_triangles({m.row(t).data(), static_cast<size_t>(kFrameDim)}));
-  return worst;
-}
-
-PhotoAnimationReport write_photo_animation_gif(const std::string& path, const PhotoAnimation& animation, double fps) {
-  PhotoAnimationReport r;
-  r.width = animation.panel_width() * animation.samples();
-  r.height = animation.panel_height();
-  GifWriter gif(path, r.width, r.height, gif_delay_for_fps(fps));
-  for (int t = 0; t < animation.frames(); ++t) gif.add_frame(animation.frame(t));
-  gif.close();
-  r.frames = animation.frames();
-  r.max_folded_triangles = animation.max_folded_triangles();
-  return r;
 }
 
 }  // namespace suhmo::media

@@ -15,8 +15,10 @@
 #include "data/landmarks.hpp"
 #include "data/npy.hpp"
 #include "media/animate.hpp"
+#include "media/gif.hpp"
 #include "media/image_io.hpp"
 #include "tests/temp_dir.hpp"
+#include "tests/test_real_data.hpp"
 
 using namespace suhmo;
 namespace fs = std::filesystem;
@@ -82,13 +84,20 @@ TEST_CASE("FaceMeshWarp: identity, translation, folds", "[media]") {
     CHECK(std::abs(out.at(0, 0).g - photo.at(0, 0).g) < 1e-6);
     CHECK(std::abs(out.at(79, 69).g - photo.at(79, 69).g) < 1e-6);
   }
-  SECTION("a landmark thrown across the face folds triangles (and the warp still covers the image)") {
+  SECTION("a landmark thrown across the face would fold triangles; the warp prevents it") {
     std::vector<double> folded = ref;
     folded[0] = 40 - 25;  // point 0 (right-hand side of the ring) to the far left
     CHECK(warp.folded_triangles(folded) > 0);
-    const media::Image out = warp.warp(folded);
+    media::FoldReport plain, prevented;
+    const media::Image out = warp.warp(folded, false, &plain);
     CHECK(out.width() == 80);
     CHECK(out.height() == 70);
+    CHECK(plain.folds == warp.folded_triangles(folded));
+    warp.warp(folded, true, &prevented);
+    CHECK(prevented.requested_folds == plain.folds);
+    CHECK(prevented.folds == 0);
+    CHECK(prevented.moved_points >= 1);
+    CHECK(prevented.max_shift > 1);
   }
   SECTION("non-finite landmarks are refused") {
     std::vector<double> bad = ref;
@@ -118,7 +127,11 @@ TEST_CASE("PhotoAnimation: panels side by side, downscaled photos, fold count", 
     CHECK(f0.width() == 240);
     CHECK(f0.height() == 100);
     CHECK(std::abs(f0.at(60, 50).r - photo.at(60, 50).r) < 1e-5);  // frame 0 is the photo
-    CHECK(anim.max_folded_triangles() == 0);
+    std::vector<media::FoldReport> folds;
+    anim.frame(4, &folds);
+    REQUIRE(folds.size() == 2);
+    CHECK(folds[0].requested_folds == 0);
+    CHECK(folds[1].folds == 0);
   }
   SECTION("--size caps the longer side") {
     media::PhotoAnimationOptions o;
@@ -133,9 +146,11 @@ TEST_CASE("PhotoAnimation: panels side by side, downscaled photos, fold count", 
   SECTION("a GIF of it") {
     const fs::path gif = suhmo::test::temp_dir("photo_anim") / "anim.gif";
     const media::PhotoAnimation anim(photo, ref, tracks);
-    const media::PhotoAnimationReport r = media::write_photo_animation_gif(gif.string(), anim, 25);
-    CHECK(r.frames == 5);
-    CHECK(r.width == 240);
+    media::GifWriter w(gif.string(), anim.width(), anim.height());
+    for (int t = 0; t < anim.frames(); ++t) w.add_frame(anim.frame(t));
+    w.close();
+    CHECK(w.frames() == 5);
+    CHECK(w.adaptive());  // a textured photo, not a line drawing
     REQUIRE(fs::exists(gif));
     std::ifstream in(gif, std::ios::binary);
     std::string head(6, '\0');
@@ -181,7 +196,7 @@ const fs::path& tiny_model_dir() {
 }  // namespace
 
 TEST_CASE("suhmo animate: a photo to a GIF and a landmark track; clear failures", "[media][slow]") {
-  const fs::path photo = fs::path(SUHMO_SHARED_DATA) / "media" / "styletalk_Obama_clip1_f0300.png";
+  const fs::path photo = fs::path(suhmo::testing::shared_media_dir()) / "styletalk_Obama_clip1_f0300.png";
   if (!fs::exists(photo)) {
     WARN("skipped: " << photo << " is absent");
     return;
@@ -209,7 +224,7 @@ TEST_CASE("suhmo animate: a photo to a GIF and a landmark track; clear failures"
     const data::NpyArray track = data::read_npy(npy.string());
     CHECK(track.shape == std::vector<std::size_t>{2, 6, 68, 2});
     // Frame 0 is the photo's own landmarks: the fixture extracted with the same dlib model.
-    const data::NpyArray fixture = data::read_npy((fs::path(SUHMO_SHARED_DATA) / "media" / "styletalk_Obama_clip1_f0300.npy").string());
+    const data::NpyArray fixture = data::read_npy((fs::path(suhmo::testing::shared_media_dir()) / "styletalk_Obama_clip1_f0300.npy").string());
     REQUIRE(fixture.data.size() >= 136);
     double err = 0;
     for (int i = 0; i < 136; ++i) err = std::max(err, std::abs(track.data[i] - fixture.data[i]));

@@ -29,6 +29,13 @@ inline bool skip_without_real_landmarks() {
   return true;
 }
 
+/// The media fixtures (a photo, a video and their landmarks) of the shared data folder next to the
+/// source tree; SUHMO_SHARED_MEDIA overrides it. A fresh clone has none: tests using it skip.
+inline std::string shared_media_dir() {
+  if (const char* dir = std::getenv("SUHMO_SHARED_MEDIA"); dir != nullptr && *dir != '\0') return dir;
+  return std::string(SUHMO_SHARED_DATA) + "/media";
+}
+
 /// The frames of every track of one split.
 inline std::vector<TrackMatrix> real_split(const std::string& name) {
   std::vector<TrackMatrix> out;

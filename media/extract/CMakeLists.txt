@@ -17,7 +17,7 @@ target_compile_definitions(suhmo_common PUBLIC SUHMO_HAVE_GIFLIB)
 set(SUHMO_DLIB_MODEL "/usr/share/dlib/shape_predictor_68_face_landmarks.dat" CACHE FILEPATH
     "Default dlib 68-point shape predictor (Debian libdlib-data); overridden by --model or $SUHMO_DLIB_MODEL")
 
-add_library(suhmo_extract STATIC video_decoder.cpp face_landmarks.cpp extract.cpp)
+add_library(suhmo_extract STATIC video_decoder.cpp video_encoder.cpp face_landmarks.cpp extract.cpp)
 # dlib-1.pc lists its dependencies (BLAS, LAPACK, libpng, ...) as full paths, which the imported
 # target turns into link *options* placed before the objects; pass them as libraries instead so
 # they come after libdlib on the link line.
