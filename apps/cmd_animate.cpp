@@ -1,7 +1,7 @@
 // suhmo animate: animate a still photo with generated head motion.
 //
 //   suhmo animate --image PHOTO --model RUNDIR --frames N [--samples S] [--seed K] [--fps 25]
-//                 --out OUT.gif|OUT.mp4|OUT.webm [--compare] [--draw-landmarks] [--json STATS.json]
+//                 --out OUT.gif|OUT.mp4|OUT.webm|STRIP.png [--compare] [--draw-landmarks] [--json STATS.json]
 //                 [--landmarks-out TRACK.npy] [--predictor PATH] [--size 512]
 //
 // The photo's 68 landmarks (dlib; the photo must show exactly one face) are the single reference
@@ -79,7 +79,7 @@ int run_animate(int argc, char** argv) {
     ("draw-landmarks", "overlay the driving landmarks on the warped photo (and the photo's own on the --compare panel)")
     ("compare", "put the still photo in a panel before the animated ones")
     ("allow-folds", "warp without fold prevention (to see what it prevents)")
-    ("out", "output animation: .gif, .mp4 (H.264) or .webm (VP9)", cxxopts::value<std::string>())
+    ("out", "output animation: .gif, .mp4 (H.264) or .webm (VP9); or .png: a strip of every k-th frame (samples as rows)", cxxopts::value<std::string>())
     ("json", "also write statistics (fold prevention per frame, encoder) to this .json", cxxopts::value<std::string>())
     ("landmarks-out", "also write the landmark track, .npy float32 [samples, frames+1, 68, 2] in photo pixels", cxxopts::value<std::string>())
     ("predictor", "dlib shape_predictor_68_face_landmarks.dat (default: $SUHMO_DLIB_MODEL or libdlib-data's)", cxxopts::value<std::string>())
@@ -94,7 +94,8 @@ int run_animate(int argc, char** argv) {
   for (const char* f : {"image", "model", "out"}) require(a.count(f) > 0, std::string("--") + f + " is required");
   const std::string image = a["image"].as<std::string>(), model = a["model"].as<std::string>();
   const std::string out = a["out"].as<std::string>();
-  check_output(out, 0, 0, 0);  // the extension and the encoder, before anything slow
+  const bool strip = media::lower_extension(out) == ".png";
+  if (!strip) check_output(out, 0, 0, 0);  // the extension and the encoder, before anything slow
   std::string track_out, json_out;
   if (a.count("json")) {
     json_out = a["json"].as<std::string>();
@@ -151,7 +152,7 @@ int run_animate(int argc, char** argv) {
   po.compare = a.count("compare") > 0;
   po.prevent_folds = a.count("allow-folds") == 0;
   const media::PhotoAnimation anim(photo, {reference.data(), static_cast<size_t>(reference.size())}, tracks, po);
-  check_output(out, anim.width(), anim.height(), anim.frames());
+  if (!strip) check_output(out, anim.width(), anim.height(), anim.frames());
 
   // The track and the statistics go to temp names first, so a failing animation leaves no output behind.
   std::unique_ptr<suhmo::io::AtomicFile> track_file, json_file;
@@ -166,12 +167,17 @@ int run_animate(int argc, char** argv) {
     track_file->write(suhmo::data::encode_npy(
         {static_cast<size_t>(samples), static_cast<size_t>(frames + 1), 68, 2}, buffer.data()));
   }
-  suhmo::cli::AnimationOutput video(out, anim.width(), anim.height(), fps);
+  std::unique_ptr<suhmo::cli::AnimationOutput> video;
+  if (!strip) video = std::make_unique<suhmo::cli::AnimationOutput>(out, anim.width(), anim.height(), fps);
+  const std::string format = strip ? "PNG strip" : video->description();
   std::vector<media::FoldReport> folds;
   std::string per_frame;
   int max_requested = 0, max_folds = 0, frames_clamped = 0;
   for (int t = 0; t < anim.frames(); ++t) {
-    video.add_frame(anim.frame(t, &folds));
+    if (video)
+      video->add_frame(anim.frame(t, &folds));
+    else
+      folds = anim.folds(t);
     bool clamped = false;
     std::string req, fin, moved, shift;
     for (size_t s = 0; s < folds.size(); ++s) {
@@ -196,21 +202,24 @@ int run_animate(int argc, char** argv) {
       return q + "\"";
     };
     json_file->write("{\n  \"image\": " + quoted(image) + ",\n  \"output\": " + quoted(out) + ",\n  \"format\": " +
-                     quoted(video.description()) + ",\n  \"frames\": " + std::to_string(anim.frames()) +
+                     quoted(format) + ",\n  \"frames\": " + std::to_string(anim.frames()) +
                      ",\n  \"width\": " + std::to_string(anim.width()) + ",\n  \"height\": " + std::to_string(anim.height()) +
                      ",\n  \"samples\": " + std::to_string(samples) + ",\n  \"fold_prevention\": " +
                      (po.prevent_folds ? "true" : "false") + ",\n  \"max_requested_folds\": " + std::to_string(max_requested) +
                      ",\n  \"max_folds\": " + std::to_string(max_folds) + ",\n  \"frames_with_moved_points\": " +
                      std::to_string(frames_clamped) + ",\n  \"per_frame\": [\n" + per_frame + "\n  ]\n}\n");
   }
-  video.close();
+  if (video)
+    video->close();
+  else
+    media::write_png(out, anim.strip(8));
   if (track_file) track_file->commit();
   if (json_file) json_file->commit();
 
   std::printf("face in %s: box %ldx%ld px at (%ld, %ld)\n", image.c_str(), ex.boxes[0].right - ex.boxes[0].left + 1,
               ex.boxes[0].bottom - ex.boxes[0].top + 1, ex.boxes[0].left, ex.boxes[0].top);
   std::printf("wrote %s: %d frames, %dx%d, %s (%d sample%s, %s model)\n", out.c_str(), anim.frames(), anim.width(),
-              anim.height(), video.description().c_str(), samples, samples == 1 ? "" : "s",
+              anim.height(), format.c_str(), samples, samples == 1 ? "" : "s",
               suhmo::models::to_string(g.config.variant));
   if (!track_out.empty()) std::printf("wrote %s: [%d, %d, 68, 2] float32, photo pixels\n", track_out.c_str(), samples, frames + 1);
   if (!json_out.empty()) std::printf("wrote %s\n", json_out.c_str());

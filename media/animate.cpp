@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "media/render.hpp"
+
 
 namespace suhmo::media {
 
@@ -244,6 +246,43 @@ PhotoAnimation::PhotoAnimation(const Image& photo, std::span<const double> refer
             }(),
             all_points(tracks_)) {}
 
+Image PhotoAnimation::panel(int sample, int t, FoldReport* folds) const {
+  if (sample < 0 || sample >= samples() || t < 0 || t >= frames()) throw std::out_of_range("PhotoAnimation::panel: out of range");
+  const std::span<const double> f(tracks_[sample].row(t).data(), static_cast<size_t>(kFrameDim));
+  Image p = warp_.warp(f, opt_.prevent_folds, folds);
+  if (opt_.draw_landmarks) draw_face(p, f, pixel_viewport(1.0), FaceStyle{std::max(1.0, panel_height() / 256.0), 0, 0.8f});
+  return p;
+}
+
+std::vector<FoldReport> PhotoAnimation::folds(int t) const {
+  if (t < 0 || t >= frames()) throw std::out_of_range("PhotoAnimation::folds: t out of range");
+  std::vector<FoldReport> r(samples());
+  for (int s = 0; s < samples(); ++s) {
+    const std::span<const double> f(tracks_[s].row(t).data(), static_cast<size_t>(kFrameDim));
+    if (opt_.prevent_folds) {
+      warp_.fold_free_destination(f, &r[s]);
+    } else {
+      r[s].requested_folds = r[s].folds = warp_.folded_triangles(f);
+    }
+  }
+  return r;
+}
+
+Image PhotoAnimation::strip(int max_columns) const {
+  const int stride = contact_sheet_stride(frames(), max_columns);
+  const int columns = (frames() + stride - 1) / stride, pw = panel_width(), ph = panel_height();
+  Image out(pw * columns, ph * samples(), kWhite);
+  for (int s = 0; s < samples(); ++s)
+    for (int c = 0; c < columns; ++c) {
+      Image cell = panel(s, c * stride);
+      if (opt_.frame_counter) label(cell, std::to_string(c * stride), ph >= 192 ? 2 : 1);
+      out.blit(cell, c * pw, s * ph);
+    }
+  for (int c = 1; c < columns; ++c) fill_rect(out, c * pw, 0, c * pw + 1, out.height(), kWhite);
+  for (int s = 1; s < samples(); ++s) fill_rect(out, 0, s * ph, out.width(), s * ph + 1, kWhite);
+  return out;
+}
+
 Image PhotoAnimation::frame(int t, std::vector<FoldReport>* folds) const {
   if (t < 0 || t >= frames()) throw std::out_of_range("PhotoAnimation::frame: t out of range");
   const int pw = panel_width(), ph = panel_height();
@@ -262,10 +301,7 @@ Image PhotoAnimation::frame(int t, std::vector<FoldReport>* folds) const {
   }
   if (folds != nullptr) folds->assign(samples(), FoldReport{});
   for (int s = 0; s < samples(); ++s, ++at) {
-    const std::span<const double> f(tracks_[s].row(t).data(), static_cast<size_t>(kFrameDim));
-    Image panel = warp_.warp(f, opt_.prevent_folds, folds != nullptr ? &(*folds)[s] : nullptr);
-    if (opt_.draw_landmarks) draw_face(panel, f, pixel_viewport(1.0), style);
-    out.blit(panel, at * pw, 0);
+    out.blit(panel(s, t, folds != nullptr ? &(*folds)[s] : nullptr), at * pw, 0);
     if (at > 0) fill_rect(out, at * pw, 0, at * pw + 1, ph, kWhite);
   }
   if (opt_.frame_counter && frames() > 1) label(out, std::to_string(t + 1) + "/" + std::to_string(frames()), ph >= 192 ? 2 : 1);

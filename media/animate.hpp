@@ -100,6 +100,13 @@ class PhotoAnimation {
 
   /// Frame t (0 = the photo itself); `folds`, if given, gets one FoldReport per sample.
   Image frame(int t, std::vector<FoldReport>* folds = nullptr) const;
+  /// The fold prevention's report for frame t, one per sample, without drawing it.
+  std::vector<FoldReport> folds(int t) const;
+  /// One sample's warped panel at frame t (with the landmarks if asked for, no counter).
+  Image panel(int sample, int t, FoldReport* folds = nullptr) const;
+  /// A contact strip: samples as rows, frames 0, k, 2k, ... as columns (k from
+  /// contact_sheet_stride for at most `max_columns`), each cell labelled with its frame number.
+  Image strip(int max_columns = 8) const;
   /// The still photo panel at panel size (what frame 0 of every sample shows).
   const Image& still() const { return warp_.photo(); }
 

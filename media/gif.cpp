@@ -89,6 +89,10 @@ bool is_line_drawing(const Image& frame) {
 namespace {
 // With the adaptive palette the last entry is kept for "unchanged since the previous frame".
 constexpr int kTransparent = 255;
+// A pixel whose shown colour is this close (RGB distance, [0, 1] units) to its new value keeps
+// it (floyd_steinberg's `previous`): about 4 levels of 255 per channel. Measured on a 100-frame
+// animation of the photo fixture: 22 % smaller than re-dithering every frame, 0.1 dB lower PSNR.
+constexpr float kKeepTolerance = 0.03f;
 }  // namespace
 
 struct GifWriter::Impl {
@@ -175,7 +179,7 @@ void GifWriter::add_frame(const Image& frame) {
 
   std::vector<std::uint8_t>& idx = impl_->indices;
   if (adaptive_) {
-    floyd_steinberg(frame, *impl_->map, idx);
+    floyd_steinberg(frame, *impl_->map, idx, frames_ > 0 ? &impl_->canvas : nullptr, kKeepTolerance);
   } else {
     idx.resize(n);
     for (int y = 0; y < height_; ++y)

@@ -129,8 +129,12 @@ std::uint8_t PaletteMap::nearest(Rgb c) {
   return static_cast<std::uint8_t>(best_i);
 }
 
-void floyd_steinberg(const Image& image, PaletteMap& map, std::vector<std::uint8_t>& indices) {
+void floyd_steinberg(const Image& image, PaletteMap& map, std::vector<std::uint8_t>& indices,
+                     const std::vector<std::uint8_t>* previous, float keep_tolerance) {
   const int w = image.width(), h = image.height();
+  if (previous != nullptr && previous->size() != static_cast<size_t>(w) * h)
+    throw std::invalid_argument("floyd_steinberg: previous indices of another size");
+  const float keep2 = keep_tolerance * keep_tolerance;
   indices.assign(static_cast<size_t>(w) * h, 0);
   // Error carried into the current and the next row, one pixel of padding on each side.
   std::vector<Rgb> cur(static_cast<size_t>(w) + 2), next(static_cast<size_t>(w) + 2);
@@ -143,7 +147,12 @@ void floyd_steinberg(const Image& image, PaletteMap& map, std::vector<std::uint8
       const int x = forward ? i : w - 1 - i;
       const Rgb p = image.at(x, y), e = cur[x + 1];
       const Rgb want{std::clamp(p.r + e.r, 0.f, 1.f), std::clamp(p.g + e.g, 0.f, 1.f), std::clamp(p.b + e.b, 0.f, 1.f)};
-      const std::uint8_t k = map.nearest(want);
+      std::uint8_t k = map.nearest(want);
+      if (previous != nullptr) {
+        const auto& q = pal[(*previous)[static_cast<size_t>(y) * w + x]];
+        const float dr = want.r - q[0] / 255.f, dg = want.g - q[1] / 255.f, db = want.b - q[2] / 255.f;
+        if (dr * dr + dg * dg + db * db <= keep2) k = (*previous)[static_cast<size_t>(y) * w + x];
+      }
       indices[static_cast<size_t>(y) * w + x] = k;
       const Rgb err{want.r - pal[k][0] / 255.f, want.g - pal[k][1] / 255.f, want.b - pal[k][2] / 255.f};
       auto spread = [](Rgb& to, Rgb e2, float f) { to.r += e2.r * f, to.g += e2.g * f, to.b += e2.b * f; };

@@ -41,7 +41,12 @@ class PaletteMap {
 };
 
 /// Palette indices of `image` (row-major) with Floyd-Steinberg error diffusion (serpentine scan).
-void floyd_steinberg(const Image& image, PaletteMap& map, std::vector<std::uint8_t>& indices);
+/// With `previous` (the indices shown before, same size), a pixel keeps its previous index when
+/// that colour is within `keep_tolerance` (Euclidean RGB distance, [0, 1] units) of the wanted
+/// one, the error of the choice being diffused as usual: a still or barely changing region then
+/// does not re-dither from frame to frame (no shimmer, and a GIF stores it as unchanged).
+void floyd_steinberg(const Image& image, PaletteMap& map, std::vector<std::uint8_t>& indices,
+                     const std::vector<std::uint8_t>* previous = nullptr, float keep_tolerance = 0);
 
 /// Peak signal-to-noise ratio in dB of `b` against `a` over all three channels (values in
 /// [0, 1]); +inf for identical images. Sizes must match.

@@ -245,7 +245,7 @@ TEST_CASE("suhmo animate: a photo to a GIF and a landmark track; clear failures"
     CHECK(run_suhmo("animate --image " + junk.string() + " --model " + run + " --frames 3 --out " + gif) == 1);
     CHECK(run_suhmo("animate --image " + (dir / "absent.png").string() + " --model " + run + " --frames 3 --out " + gif) == 1);
     CHECK(run_suhmo("animate --image " + photo.string() + " --model " + (dir / "no-such-run").string() + " --frames 3 --out " + gif) == 1);
-    CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 3 --out " + (dir / "x.png").string()) == 2);
+    CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 3 --out " + (dir / "x.txt").string()) == 2);
     CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 0 --out " + gif) == 2);
     CHECK(!fs::exists(gif));
   }
