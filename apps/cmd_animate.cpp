@@ -169,7 +169,6 @@ int run_animate(int argc, char** argv) {
   }
   std::unique_ptr<suhmo::cli::AnimationOutput> video;
   if (!strip) video = std::make_unique<suhmo::cli::AnimationOutput>(out, anim.width(), anim.height(), fps);
-  const std::string format = strip ? "PNG strip" : video->description();
   std::vector<media::FoldReport> folds;
   std::string per_frame;
   int max_requested = 0, max_folds = 0, frames_clamped = 0;
@@ -195,6 +194,7 @@ int run_animate(int argc, char** argv) {
     per_frame += std::string(t == 0 ? "" : ",\n") + "    {\"frame\": " + std::to_string(t) + ", \"requested_folds\": [" + req +
                  "], \"folds\": [" + fin + "], \"moved_points\": [" + moved + "], \"max_shift_px\": [" + shift + "]}";
   }
+  const std::string format = strip ? "PNG strip" : video->description();  // the GIF's palette is known now
   if (json_file) {
     auto quoted = [](const std::string& v) {
       std::string q = "\"";

@@ -3,9 +3,9 @@
 // a picture is a line drawing (kept on the fixed palette of media/gif.hpp) or a photograph.
 //
 // Why median cut and error diffusion: a warped photo has thousands of skin and background tones
-// and smooth gradients; 256 colours chosen from the photo's own histogram plus diffusion of the
-// rounding error lose about 1/5 of the PSNR that the fixed 6x7x6 cube loses (measured on the
-// bundled photo fixture: docs/media.md). Ordered dithering would be steadier between frames but
+// and smooth gradients; 255 colours chosen from the photo's own histogram plus diffusion of the
+// rounding error reproduce the photo fixture at 37.2 dB PSNR, the fixed 6x7x6 cube at 25.3 dB
+// (docs/media.md). Ordered dithering would be steadier between frames but
 // noisier; the frames of a photo animation share the background pixels exactly, and error
 // diffusion is deterministic, so the still parts do not shimmer.
 #pragma once

@@ -1,5 +1,6 @@
 // Photo animation: the fixed-mesh face warp (media/animate.hpp) and `suhmo animate` end to end
-// on a tiny trained model and the Obama still of ../shared/data/media (skipped when absent).
+// on a tiny trained model and the Obama still of ../shared/data/media (skipped when absent), plus
+// the video outputs of `render` and `generate`.
 #include <catch2/catch.hpp>
 
 #include <sys/wait.h>
@@ -17,8 +18,14 @@
 #include "media/animate.hpp"
 #include "media/gif.hpp"
 #include "media/image_io.hpp"
+#include "media/palette.hpp"
+#include "tests/read_gif.hpp"
 #include "tests/temp_dir.hpp"
 #include "tests/test_real_data.hpp"
+
+#ifdef SUHMO_HAVE_EXTRACT
+#include "media/extract/video_decoder.hpp"
+#endif
 
 using namespace suhmo;
 namespace fs = std::filesystem;
@@ -249,5 +256,121 @@ TEST_CASE("suhmo animate: a photo to a GIF and a landmark track; clear failures"
     CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 0 --out " + gif) == 2);
     CHECK(!fs::exists(gif));
   }
+}
+
+TEST_CASE("suhmo render to .mp4; unknown extensions refused", "[media][video]") {
+  const fs::path dir = suhmo::test::temp_dir("render_video");
+  TrackMatrix m(12, kFrameDim);
+  const std::vector<double> f = ring_face(100, 100, 30);
+  for (int t = 0; t < 12; ++t)
+    for (int i = 0; i < kFrameDim; ++i) m(t, i) = f[i] + (i % 2 ? 0.0 : t);
+  std::vector<float> buf;
+  for (int t = 0; t < 12; ++t)
+    for (int i = 0; i < kFrameDim; ++i) buf.push_back(static_cast<float>(m(t, i)));
+  const std::string npy = (dir / "t.npy").string();
+  data::write_npy(npy, {12, 68, 2}, buf.data());
+  const fs::path mp4 = dir / "t.mp4", log = dir / "log";
+  const int rc = run_suhmo("render --input " + npy + " --out " + mp4.string() + " --size 64", log.string());
+  INFO(slurp(log));
+  REQUIRE(rc == 0);
+  media::VideoDecoder d(mp4.string());
+  CHECK(d.width() == 64);
+  media::GrayFrame g;
+  int n = 0;
+  while (d.next(g)) ++n;
+  CHECK(n == 12);
+  CHECK(run_suhmo("render --input " + npy + " --out " + (dir / "t.avi").string(), log.string()) == 2);
+  CHECK(slurp(log).find("t.avi") != std::string::npos);
+}
+
+TEST_CASE("suhmo animate: a GIF that looks like the photo, video, --compare, --json folds, bad photos", "[media][slow]") {
+  const fs::path photo = fs::path(suhmo::testing::shared_media_dir()) / "styletalk_Obama_clip1_f0300.png";
+  if (!fs::exists(photo)) {
+    WARN("skipped: " << photo << " is absent");
+    return;
+  }
+  const fs::path dir = suhmo::test::temp_dir("animate_out");
+  const std::string run = (tiny_model_dir() / "run").string();
+  const media::Image still = media::read_image(photo.string());
+  const fs::path log = dir / "log";
+  const std::string base = "animate --image " + photo.string() + " --model " + run + " --threads 1 --frames 8 ";
+
+  SECTION("GIF frame 0 against the photo, fold statistics") {
+    const fs::path gif = dir / "a.gif", json = dir / "a.json";
+    const int rc = run_suhmo(base + "--out " + gif.string() + " --json " + json.string(), log.string());
+    INFO(slurp(log));
+    REQUIRE(rc == 0);
+    const std::vector<media::Image> frames = suhmo::testing::read_gif(gif.string());
+    REQUIRE(frames.size() == 9);
+    REQUIRE(frames[0].width() == still.width());
+    // The frame counter (top-left box) is masked: compared as the photo there.
+    media::Image f0 = frames[0];
+    for (int y = 0; y < 24; ++y)
+      for (int x = 0; x < 60; ++x) f0.at(x, y) = still.at(x, y);
+    const double psnr = media::psnr_db(still, f0);
+    WARN("animate GIF frame 0: " << psnr << " dB PSNR against the photo");
+    CHECK(psnr >= 35);
+    const std::string stats = slurp(json);
+    CHECK(stats.find("\"max_folds\": 0") != std::string::npos);
+    CHECK(stats.find("\"per_frame\"") != std::string::npos);
+    CHECK(stats.find("adaptive palette") != std::string::npos);
+  }
+  SECTION(".mp4 with --compare --draw-landmarks: still panel + animated panel") {
+    const fs::path mp4 = dir / "a.mp4";
+    const int rc = run_suhmo(base + "--out " + mp4.string() + " --compare --draw-landmarks", log.string());
+    INFO(slurp(log));
+    REQUIRE(rc == 0);
+    media::VideoDecoder d(mp4.string());
+    CHECK(d.width() == 2 * still.width());
+    CHECK(d.height() == still.height());
+    media::GrayFrame g;
+    int n = 0;
+    while (d.next(g)) ++n;
+    CHECK(n == 9);
+  }
+  SECTION("bad input: one-line error naming the file, nothing written") {
+    const fs::path out = dir / "bad.gif";
+    CHECK(run_suhmo(base + "--out " + (dir / "x.avi").string(), log.string()) == 2);
+    CHECK(slurp(log).find("x.avi") != std::string::npos);
+    // Two faces: the photo twice, side by side.
+    media::Image two(2 * still.width(), still.height());
+    two.blit(still, 0, 0);
+    two.blit(still, still.width(), 0);
+    const fs::path twice = dir / "twice.png";
+    media::write_png(twice.string(), two);
+    CHECK(run_suhmo("animate --image " + twice.string() + " --model " + run + " --frames 3 --out " + out.string(), log.string()) == 1);
+    CHECK(slurp(log).find("2 faces") != std::string::npos);
+    CHECK(slurp(log).find(twice.string()) != std::string::npos);
+    // Over the GIF size limit (16 panels of 256 x 256, 301 frames).
+    CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 300 --size 0 --samples 16 --out " +
+                        out.string(),
+                    log.string()) != 0);
+    CHECK(!fs::exists(out));
+  }
+}
+TEST_CASE("suhmo generate --video: the drawing as H.264, checked before generating", "[media][video]") {
+  const fs::path dir = suhmo::test::temp_dir("generate_video");
+  const std::string run = (tiny_model_dir() / "run").string();
+  const std::vector<double> f = ring_face(100, 100, 30);
+  std::vector<float> pose(f.begin(), f.end());
+  const std::string ref = (dir / "ref.npy").string();
+  data::write_npy(ref, {68, 2}, pose.data());
+  const fs::path log = dir / "log", mp4 = dir / "g.mp4";
+  const std::string base = "generate --model " + run + " --reference " + ref + " --frames 9 --samples 2 --threads 1 --out " +
+                           (dir / "g.npy").string();
+  const int rc = run_suhmo(base + " --video " + mp4.string() + " --gif-size 64", log.string());
+  INFO(slurp(log));
+  REQUIRE(rc == 0);
+  media::VideoDecoder d(mp4.string());
+  CHECK(d.width() == 128);
+  CHECK(d.height() == 64);
+  media::GrayFrame g;
+  int n = 0;
+  while (d.next(g)) ++n;
+  CHECK(n == 10);
+  fs::remove(dir / "g.npy");
+  CHECK(run_suhmo(base + " --video " + (dir / "g.gif").string(), log.string()) == 2);
+  CHECK(slurp(log).find("g.gif") != std::string::npos);
+  CHECK(!fs::exists(dir / "g.npy"));  // refused before generating
 }
 #endif

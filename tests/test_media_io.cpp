@@ -14,6 +14,7 @@
 #include "media/gif.hpp"
 #include "media/image_io.hpp"
 #include "media/resample.hpp"
+#include "tests/read_gif.hpp"
 #include "tests/temp_dir.hpp"
 
 #ifdef SUHMO_HAVE_GIFLIB
@@ -136,14 +137,16 @@ TEST_CASE("animated GIFs are valid, loop, and keep their frames and delays", "[m
         std::string(reinterpret_cast<char*>(first.ExtensionBlocks[i].Bytes), 11) == "NETSCAPE2.0")
       netscape = true;
   CHECK(netscape);
-  // Frame 2 has its red pixel at (2, 2), white elsewhere.
-  const SavedImage& im = g->SavedImages[2];
-  const ColorMapObject* map = g->SColorMap;
-  const GifColorType red = map->Colors[im.RasterBits[2 * 24 + 2]];
-  const GifColorType white = map->Colors[im.RasterBits[0]];
-  CHECK((red.Red == 255 && red.Green == 0 && red.Blue == 0));
-  CHECK((white.Red == 255 && white.Green == 255 && white.Blue == 255));
+  // After the first frame only the changed rectangle is stored: frame 2's covers (1, 1)-(2, 2).
+  CHECK(g->SavedImages[2].ImageDesc.Left == 1);
+  CHECK(g->SavedImages[2].ImageDesc.Width == 2);
   DGifCloseFile(g, &err);
+  // As shown, frame 2 has its red pixel at (2, 2), white elsewhere (the fixed palette's exact colours).
+  const std::vector<Image> shown = suhmo::testing::read_gif(p.string());
+  REQUIRE(shown.size() == 3);
+  CHECK((shown[2].at(2, 2).r == 1.f && shown[2].at(2, 2).g == 0.f && shown[2].at(2, 2).b == 0.f));
+  CHECK((shown[2].at(1, 1).r == 1.f && shown[2].at(1, 1).g == 1.f && shown[2].at(1, 1).b == 1.f));
+  CHECK((shown[2].at(0, 0).r == 1.f && shown[2].at(0, 0).g == 1.f && shown[2].at(0, 0).b == 1.f));
 
   {  // abandoned without close(): nothing under the final name
     GifWriter gif((dir / "abandoned.gif").string(), 8, 8);

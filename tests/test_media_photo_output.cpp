@@ -20,12 +20,10 @@
 #include "media/image_io.hpp"
 #include "media/palette.hpp"
 #include "media/render.hpp"
+#include "tests/read_gif.hpp"
 #include "tests/temp_dir.hpp"
 #include "tests/test_real_data.hpp"
 
-#ifdef SUHMO_HAVE_GIFLIB
-#include <gif_lib.h>
-#endif
 #ifdef SUHMO_HAVE_EXTRACT
 #include "media/extract/video_decoder.hpp"
 #include "media/extract/video_encoder.hpp"
@@ -69,34 +67,6 @@ media::Image as_8bit(const media::Image& img) {
   return media::Image::from_rgb8(b.data(), img.width(), img.height());
 }
 
-#ifdef SUHMO_HAVE_GIFLIB
-// Every frame of a GIF as a viewer shows it (sub-rectangles and transparency composed).
-std::vector<media::Image> read_gif(const std::string& path) {
-  int err = 0;
-  GifFileType* gif = DGifOpenFileName(path.c_str(), &err);
-  REQUIRE(gif != nullptr);
-  REQUIRE(DGifSlurp(gif) == GIF_OK);
-  std::vector<media::Image> frames;
-  media::Image canvas(gif->SWidth, gif->SHeight);
-  for (int i = 0; i < gif->ImageCount; ++i) {
-    const SavedImage& im = gif->SavedImages[i];
-    GraphicsControlBlock gcb{};
-    gcb.TransparentColor = NO_TRANSPARENT_COLOR;
-    DGifSavedExtensionToGCB(gif, i, &gcb);
-    const ColorMapObject* map = im.ImageDesc.ColorMap ? im.ImageDesc.ColorMap : gif->SColorMap;
-    for (int y = 0; y < im.ImageDesc.Height; ++y)
-      for (int x = 0; x < im.ImageDesc.Width; ++x) {
-        const int k = im.RasterBits[y * im.ImageDesc.Width + x];
-        if (k == gcb.TransparentColor) continue;
-        const GifColorType c = map->Colors[k];
-        canvas.at(im.ImageDesc.Left + x, im.ImageDesc.Top + y) = {c.Red / 255.f, c.Green / 255.f, c.Blue / 255.f};
-      }
-    frames.push_back(canvas);
-  }
-  DGifCloseFile(gif, &err);
-  return frames;
-}
-#endif
 
 // 68 points of an ellipse-ish face (as in test_media_animate.cpp).
 std::vector<double> ring_face(double cx, double cy, double r) {
@@ -154,7 +124,7 @@ TEST_CASE("a landmark drawing is a line drawing and keeps the fixed palette's ex
   w.add_frame(drawing);
   w.close();
   CHECK(!w.adaptive());
-  const std::vector<media::Image> back = read_gif(gif.string());
+  const std::vector<media::Image> back = suhmo::testing::read_gif(gif.string());
   REQUIRE(back.size() == 1);
   CHECK(media::psnr_db(as_8bit(fixed_quantised(drawing)), back[0]) == std::numeric_limits<double>::infinity());
 #endif
@@ -175,7 +145,7 @@ TEST_CASE("GIF of a moving photograph: every frame decodes to its picture (chang
   for (const auto& f : frames) w.add_frame(f);
   w.close();
   CHECK(w.adaptive());
-  const std::vector<media::Image> back = read_gif(gif.string());
+  const std::vector<media::Image> back = suhmo::testing::read_gif(gif.string());
   REQUIRE(back.size() == frames.size());
   for (size_t t = 0; t < frames.size(); ++t) {
     INFO("frame " << t);
@@ -351,108 +321,4 @@ TEST_CASE("video encoder: bad names and sizes are refused before a file exists",
   CHECK(fs::is_empty(dir));
 }
 
-namespace {
-int run_suhmo(const std::string& args, const std::string& log = "/dev/null") {
-  const std::string cmd = std::string(SUHMO_BINARY) + " " + args + " >" + log + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-}  // namespace
-
-TEST_CASE("suhmo render to .mp4; unknown extensions refused", "[media][video]") {
-  const fs::path dir = suhmo::test::temp_dir("render_video");
-  TrackMatrix m(12, kFrameDim);
-  const std::vector<double> f = ring_face(100, 100, 30);
-  for (int t = 0; t < 12; ++t)
-    for (int i = 0; i < kFrameDim; ++i) m(t, i) = f[i] + (i % 2 ? 0.0 : t);
-  std::vector<float> buf(m.data(), m.data());
-  for (int t = 0; t < 12; ++t)
-    for (int i = 0; i < kFrameDim; ++i) buf.push_back(static_cast<float>(m(t, i)));
-  const std::string npy = (dir / "t.npy").string();
-  data::write_npy(npy, {12, 68, 2}, buf.data());
-  const fs::path mp4 = dir / "t.mp4", log = dir / "log";
-  const int rc = run_suhmo("render --input " + npy + " --out " + mp4.string() + " --size 64", log.string());
-  INFO(slurp(log));
-  REQUIRE(rc == 0);
-  media::VideoDecoder d(mp4.string());
-  CHECK(d.width() == 64);
-  media::GrayFrame g;
-  int n = 0;
-  while (d.next(g)) ++n;
-  CHECK(n == 12);
-  CHECK(run_suhmo("render --input " + npy + " --out " + (dir / "t.avi").string(), log.string()) == 2);
-  CHECK(slurp(log).find("t.avi") != std::string::npos);
-}
-
-TEST_CASE("suhmo animate: a GIF that looks like the photo, video, --compare, --json folds, bad photos", "[media][slow]") {
-  const fs::path photo = fs::path(suhmo::testing::shared_media_dir()) / "styletalk_Obama_clip1_f0300.png";
-  if (!fs::exists(photo)) {
-    WARN("skipped: " << photo << " is absent");
-    return;
-  }
-  const fs::path dir = suhmo::test::temp_dir("animate_out");
-  const std::string data = (dir / "data").string(), run = (dir / "run").string();
-  REQUIRE(run_suhmo("synth --out " + data + " --clips 4 --frames 120") == 0);
-  REQUIRE(run_suhmo("train --data " + data + " --out " + run + " --iters 3 --hidden 16 --batch 4 --threads 1 --quiet") == 0);
-  const media::Image still = media::read_image(photo.string());
-  const fs::path log = dir / "log";
-  const std::string base = "animate --image " + photo.string() + " --model " + run + " --threads 1 --frames 8 ";
-
-  SECTION("GIF frame 0 against the photo, fold statistics") {
-    const fs::path gif = dir / "a.gif", json = dir / "a.json";
-    const int rc = run_suhmo(base + "--out " + gif.string() + " --json " + json.string(), log.string());
-    INFO(slurp(log));
-    REQUIRE(rc == 0);
-    const std::vector<media::Image> frames = read_gif(gif.string());
-    REQUIRE(frames.size() == 9);
-    REQUIRE(frames[0].width() == still.width());
-    // The frame counter (top-left box) is masked: compared as the photo there.
-    media::Image f0 = frames[0];
-    for (int y = 0; y < 24; ++y)
-      for (int x = 0; x < 60; ++x) f0.at(x, y) = still.at(x, y);
-    const double psnr = media::psnr_db(still, f0);
-    WARN("animate GIF frame 0: " << psnr << " dB PSNR against the photo");
-    CHECK(psnr >= 35);
-    const std::string stats = slurp(json);
-    CHECK(stats.find("\"max_folds\": 0") != std::string::npos);
-    CHECK(stats.find("\"per_frame\"") != std::string::npos);
-    CHECK(stats.find("adaptive palette") != std::string::npos);
-  }
-  SECTION(".mp4 with --compare --draw-landmarks: still panel + animated panel") {
-    const fs::path mp4 = dir / "a.mp4";
-    const int rc = run_suhmo(base + "--out " + mp4.string() + " --compare --draw-landmarks", log.string());
-    INFO(slurp(log));
-    REQUIRE(rc == 0);
-    media::VideoDecoder d(mp4.string());
-    CHECK(d.width() == 2 * still.width());
-    CHECK(d.height() == still.height());
-    media::GrayFrame g;
-    int n = 0;
-    while (d.next(g)) ++n;
-    CHECK(n == 9);
-  }
-  SECTION("bad input: one-line error naming the file, nothing written") {
-    const fs::path out = dir / "bad.gif";
-    CHECK(run_suhmo(base + "--out " + (dir / "x.avi").string(), log.string()) == 2);
-    CHECK(slurp(log).find("x.avi") != std::string::npos);
-    // Two faces: the photo twice, side by side.
-    media::Image two(2 * still.width(), still.height());
-    two.blit(still, 0, 0);
-    two.blit(still, still.width(), 0);
-    const fs::path twice = dir / "twice.png";
-    media::write_png(twice.string(), two);
-    CHECK(run_suhmo("animate --image " + twice.string() + " --model " + run + " --frames 3 --out " + out.string(), log.string()) == 1);
-    CHECK(slurp(log).find("2 faces") != std::string::npos);
-    CHECK(slurp(log).find(twice.string()) != std::string::npos);
-    // Over the GIF size limit (16 panels of 256 x 256, 301 frames).
-    CHECK(run_suhmo("animate --image " + photo.string() + " --model " + run + " --frames 300 --size 0 --samples 16 --out " +
-                        out.string(),
-                    log.string()) != 0);
-    CHECK(!fs::exists(out));
-  }
-}
 #endif
