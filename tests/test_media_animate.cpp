@@ -20,6 +20,7 @@
 #include "media/image_io.hpp"
 #include "media/palette.hpp"
 #include "tests/read_gif.hpp"
+#include "tests/ring_face.hpp"
 #include "tests/temp_dir.hpp"
 #include "tests/test_real_data.hpp"
 
@@ -28,6 +29,7 @@
 #endif
 
 using namespace suhmo;
+using suhmo::testing::ring_face;
 namespace fs = std::filesystem;
 
 namespace {
@@ -43,16 +45,6 @@ media::Image test_photo(int w, int h) {
   return img;
 }
 
-// 68 points on an ellipse-ish "face" (distinct, non-collinear) around (cx, cy).
-std::vector<double> ring_face(double cx, double cy, double r) {
-  std::vector<double> f;
-  for (int i = 0; i < kNumLandmarks; ++i) {
-    const double a = 2 * M_PI * i / kNumLandmarks, rr = r * (i % 2 ? 1.0 : 0.6);
-    f.push_back(cx + rr * std::cos(a));
-    f.push_back(cy + 1.2 * rr * std::sin(a));
-  }
-  return f;
-}
 
 double max_abs_diff(const media::Image& a, const media::Image& b) {
   double m = 0;

@@ -21,6 +21,7 @@
 #include "media/palette.hpp"
 #include "media/render.hpp"
 #include "tests/read_gif.hpp"
+#include "tests/ring_face.hpp"
 #include "tests/temp_dir.hpp"
 #include "tests/test_real_data.hpp"
 
@@ -30,6 +31,7 @@
 #endif
 
 using namespace suhmo;
+using suhmo::testing::ring_face;
 namespace fs = std::filesystem;
 
 namespace {
@@ -68,16 +70,6 @@ media::Image as_8bit(const media::Image& img) {
 }
 
 
-// 68 points of an ellipse-ish face (as in test_media_animate.cpp).
-std::vector<double> ring_face(double cx, double cy, double r) {
-  std::vector<double> f;
-  for (int i = 0; i < kNumLandmarks; ++i) {
-    const double a = 2 * M_PI * i / kNumLandmarks, rr = r * (i % 2 ? 1.0 : 0.6);
-    f.push_back(cx + rr * std::cos(a));
-    f.push_back(cy + 1.2 * rr * std::sin(a));
-  }
-  return f;
-}
 
 }  // namespace
 

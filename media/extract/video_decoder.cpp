@@ -13,14 +13,11 @@ extern "C" {
 #include <libswscale/swscale.h>
 }
 
+#include "media/extract/av_error.hpp"
+
 namespace suhmo::media {
 
 namespace {
-std::string av_error(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {0};
-  av_strerror(code, buf, sizeof buf);
-  return buf;
-}
 
 // Distinguishes "cannot read" (missing, permissions, a folder) from "not a video" for the error.
 void check_readable(const std::string& path) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "io/atomic_file.hpp"
+#include "media/extract/av_error.hpp"
 #include "media/image_io.hpp"
 
 extern "C" {
@@ -20,12 +21,6 @@ extern "C" {
 namespace suhmo::media {
 
 namespace {
-
-std::string av_error(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {0};
-  av_strerror(code, buf, sizeof buf);
-  return buf;
-}
 
 // Encoders in order of preference per container.
 const AVCodec* find_encoder(const std::string& ext) {
