@@ -9,6 +9,15 @@ option(SUHMO_WITH_MEDIA "Build landmark extraction (dlib + FFmpeg) and GIF outpu
 option(SUHMO_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(SUHMO_WITH_ONEDNN "Run the float32 build's large matrix products on oneDNN (libdnnl-dev) instead of Eigen" ON)
 option(SUHMO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# Data-parallel `suhmo train` under mpirun/srun (dist/): on by default when an MPI (Debian:
+# libopenmpi-dev) is found; OFF builds exactly the single-process program.
+if(NOT DEFINED SUHMO_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  set(SUHMO_MPI_DEFAULT ${MPI_C_FOUND})
+else()
+  set(SUHMO_MPI_DEFAULT OFF)
+endif()
+option(SUHMO_MPI "Data-parallel training on MPI (mpirun -np N suhmo train ...)" ${SUHMO_MPI_DEFAULT})
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -21,6 +30,13 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(cxxopts REQUIRED)
+if(SUHMO_MPI)
+  find_package(MPI COMPONENTS C)
+  if(NOT MPI_C_FOUND)
+    message(FATAL_ERROR "SUHMO_MPI is ON but no MPI was found: install libopenmpi-dev and openmpi-bin (scripts/setup.sh does) "
+                        "or configure with -DSUHMO_MPI=OFF (single-process training only)")
+  endif()
+endif()
 if(SUHMO_WITH_ONEDNN)
   # Not find_package(dnnl): Debian's dnnl-config.cmake also demands the OpenCL headers, which
   # the CPU-only use here does not need.
@@ -108,12 +124,24 @@ if(SUHMO_WITH_MEDIA AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/media/extract/CMakeLi
 endif()
 
 # ---------------------------------------------------------------------------------------------
+# The processes of a training run (dist/, float32): MPI's world, or this process alone
+# ---------------------------------------------------------------------------------------------
+if(SUHMO_MPI)
+  add_library(suhmo_dist OBJECT dist/build_identity.cpp dist/process_group_mpi.cpp)
+  target_link_libraries(suhmo_dist PUBLIC MPI::MPI_C)
+  target_compile_definitions(suhmo_dist PUBLIC SUHMO_HAVE_MPI=1)
+else()
+  add_library(suhmo_dist OBJECT dist/build_identity.cpp dist/process_group_single.cpp)
+endif()
+target_link_libraries(suhmo_dist PUBLIC suhmo_f32_objects PRIVATE suhmo_build_flags)
+
+# ---------------------------------------------------------------------------------------------
 # The command-line program: build/suhmo (float32)
 # ---------------------------------------------------------------------------------------------
 file(GLOB SUHMO_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 list(REMOVE_ITEM SUHMO_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/suhmo_bench.cpp)  # suhmo_bench's main (bench/)
 add_executable(suhmo ${SUHMO_APP_SOURCES})
-target_link_libraries(suhmo PRIVATE suhmo_f32_objects cxxopts::cxxopts suhmo_build_flags)
+target_link_libraries(suhmo PRIVATE suhmo_f32_objects suhmo_dist cxxopts::cxxopts suhmo_build_flags)
 # The last place `suhmo train`/`eval` look for the bundled dataset (apps/run_dir.hpp), for a
 # binary copied out of its build tree.
 target_compile_definitions(suhmo PRIVATE SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -29,6 +29,7 @@
 #include "bench/hooks.hpp"
 #include "bench/peer_gan.hpp"
 #include "data/synth.hpp"
+#include "dist/process_group.hpp"
 #include "io/atomic_file.hpp"
 #include "models/animator.hpp"
 #include "models/trainer.hpp"
@@ -327,7 +328,8 @@ void bench_peer_step(Json& js, Index H, Index B, int untimed_iters, int iters, d
 }
 
 // ---- the SUHMo trainer's own step (extra) --------------------------------------------------------
-void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int untimed_iters, int iters, bool quiet) {
+void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int untimed_iters, int iters, bool quiet,
+                      dist::ProcessGroup* group) {
   data::SynthOptions so;
   so.clips = 8;
   so.frames = 200;
@@ -337,19 +339,39 @@ void bench_suhmo_step(Json& js, Index H, Index B, models::Variant variant, int u
   mc.hidden = static_cast<int>(H);
   models::TrainConfig tc;
   tc.batch = static_cast<int>(B);
-  models::Trainer trainer(mc, tc, data::synthesise(so));
+  models::Trainer trainer(mc, tc, data::synthesise(so), group);
   for (int i = 0; i < untimed_iters; ++i) trainer.step();
-  std::vector<double> ms;
+  std::vector<double> ms, reduce_ms;
   ms.reserve(static_cast<std::size_t>(iters));
+  reduce_ms.reserve(static_cast<std::size_t>(iters));
   const std::int64_t blocks0 = heap_blocks();
+  if (group) group->reset_timers();
   LoadMeter load;
   for (int i = 0; i < iters; ++i) {
+    const double reduce0 = group ? group->average_seconds() : 0;
     auto t0 = Clock::now();
     trainer.step();
     ms.push_back(1e3 * seconds_since(t0));
+    reduce_ms.push_back(group ? 1e3 * (group->average_seconds() - reduce0) : 0);
   }
   const double foreign = load.foreign();
   const std::int64_t blocks1 = heap_blocks();
+  if (group) {
+    // Rank 0's figures; the all-reduce time includes waiting for the slowest rank.
+    const double reduce = median(reduce_ms), step = median(ms);
+    const double bytes = static_cast<double>(group->average_bytes()) / std::max<std::int64_t>(group->average_calls(), 1);
+    js.num("ranks", group->size());
+    js.num("allreduce_ms", reduce);
+    js.raw("allreduce_times_ms", json_array(reduce_ms, 5));
+    js.num("allreduce_share", step > 0 ? reduce / step : NAN);
+    js.num("allreduce_calls_per_iter", static_cast<double>(group->average_calls()) / iters);
+    js.num("allreduce_mb_per_call", bytes / (1 << 20));
+    if (!quiet && group->root())
+      std::printf("%d ranks, batch %ld (%ld per rank): all-reduce %.2f ms of %.2f ms per iteration = %.1f%% "
+                  "(%.0f calls of %.2f MB per iteration)\n",
+                  group->size(), static_cast<long>(B), static_cast<long>(B / group->size()), reduce, step,
+                  step > 0 ? 100 * reduce / step : 0.0, static_cast<double>(group->average_calls()) / iters, bytes / (1 << 20));
+  }
   js.str("model", "suhmo");
   js.str("variant", models::to_string(variant));
   js.num("H", static_cast<double>(H));
@@ -440,6 +462,9 @@ int run_bench(int argc, char** argv) {
       ("faces", "faces for --generate", cxxopts::value<int>()->default_value("1"))
       ("frames", "frames for --generate", cxxopts::value<int>()->default_value("1000"))
       ("json", "write the result as one JSON object to this file (appended as a line)", cxxopts::value<std::string>()->default_value(""))
+      ("mpi", "time the SUHMo trainer's data-parallel step under mpirun/srun (--batch is the global batch, divisible by 2 x ranks) "
+              "and print the gradient all-reduce's share of the iteration (rank 0 prints and writes --json)",
+       cxxopts::value<bool>()->default_value("false"))
       ("quiet", "no human-readable line", cxxopts::value<bool>()->default_value("false"))
       ("h,help", "this help");
   auto a = opts.parse(argc, argv);
@@ -456,7 +481,17 @@ int run_bench(int argc, char** argv) {
   const models::Variant variant = models::parse_variant(variant_s);
   omp_set_num_threads(threads);
   Eigen::setNbThreads(threads);
-  const bool quiet = a["quiet"].as<bool>();
+  bool quiet = a["quiet"].as<bool>();
+  dist::ProcessGroup* group = nullptr;
+  if (a["mpi"].as<bool>()) {
+    if (!dist::ProcessGroup::available()) throw UsageError("--mpi: this suhmo was built without MPI (-DSUHMO_MPI=OFF)");
+    group = &dist::ProcessGroup::world();
+    if (!group->launched()) throw UsageError("--mpi: start it under mpirun or srun, e.g. mpirun -np 2 suhmo bench --mpi --model suhmo");
+    if (a["model"].as<std::string>() != "suhmo") throw UsageError("--mpi times the SUHMo trainer: it needs --model suhmo");
+    if (B % (2 * group->size()) != 0)
+      throw UsageError("--batch " + std::to_string(B) + " must be divisible by 2 x " + std::to_string(group->size()) + " ranks");
+    quiet = quiet || !group->root();
+  }
   const std::string gemm = a["gemm"].as<std::string>();
   try {
     ad::set_gemm_backend(ad::parse_gemm_backend(gemm));
@@ -489,7 +524,7 @@ int run_bench(int argc, char** argv) {
       js.str("model", "peer");
       bench_peer_step(js, H, B, untimed_iters, iters, peak, a["windows"].as<std::string>(), a["reuse-packed"].as<bool>(), quiet);
     } else if (model == "suhmo") {
-      bench_suhmo_step(js, H, B, variant, untimed_iters, iters, quiet);
+      bench_suhmo_step(js, H, B, variant, untimed_iters, iters, quiet, group);
     } else {
       throw UsageError("--model must be peer or suhmo");
     }
@@ -510,7 +545,7 @@ int run_bench(int argc, char** argv) {
     }
   }
   const std::string out = a["json"].as<std::string>();
-  if (!out.empty()) {
+  if (!out.empty() && (!group || group->root())) {
     // Appending rewrites the file through write_file_atomic: a crash or a full disk can then
     // not leave a half line that breaks every reader of the JSON lines.
     std::string lines;

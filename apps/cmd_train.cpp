@@ -3,12 +3,18 @@
 // on SIGINT/SIGTERM (checkpoint saved) or on a non-finite loss (last good checkpoint kept).
 // The model and training settings and their flags come from the tables in models/ (see
 // models/model_settings.inc); this file adds the flags that drive a run and the presets.
+//
+// Under mpirun or srun (a build with SUHMO_MPI) the processes train one model data-parallel
+// (models/data_parallel.hpp, dist/): rank 0 configures the run as a single process would and
+// alone writes to the run directory; the others start from rank 0's starting checkpoint, check
+// that they run the same binary, command line and data, and follow.
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -23,6 +29,7 @@
 #include "data/dataset.hpp"
 #include "data/split.hpp"
 #include "data/synth.hpp"
+#include "dist/process_group.hpp"
 #include "io/atomic_file.hpp"
 #include "models/trainer.hpp"
 
@@ -34,7 +41,33 @@ using models::ModelConfig;
 using models::TrainConfig;
 
 std::atomic<int> g_stop_signal{0};
-extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+/// What rank 0 of a data-parallel run says when a signal arrives: under mpirun that is how a dead
+/// rank ends the job (mpirun names it and sends SIGTERM, then SIGKILL, to the rest). A rank
+/// waiting for a dead one would wait forever, so it exits at once; the last complete checkpoint
+/// is on disk. A rank that is computing goes on to the next agreement on stopping and saves a
+/// checkpoint there, if it gets that far. Two buffers, so the handler never reads one being
+/// rewritten.
+struct SignalNotice {
+  char text[2][1024] = {};
+  std::atomic<int> current{0};
+  void set(const std::string& message) {
+    const int next = 1 - current.load();
+    std::snprintf(text[next], sizeof text[next], "%s\n", message.c_str());
+    current.store(next);
+  }
+};
+SignalNotice g_signal_notice;
+
+extern "C" void on_stop_signal(int sig) {
+  const char* text = g_signal_notice.text[g_signal_notice.current.load()];
+  if (text[0] != '\0' && g_stop_signal == 0) {
+    ssize_t ignored = write(STDERR_FILENO, text, std::strlen(text));
+    (void)ignored;
+  }
+  if (dist::ProcessGroup::waiting()) _exit(128 + sig);
+  g_stop_signal = sig;
+}
 
 /// A preset: values for settings of either configuration, applied before the flags (which
 /// override them). docs/training.md has the measurements behind the cpu preset.
@@ -248,7 +281,8 @@ void configure_new_run(const cxxopts::ParseResult& a, TrainRun& run) {
         if (!flag_given(a, key)) set_setting(run.model, run.train, key, setting_value(defaults_m, defaults_t, key));
 }
 
-TrainRun configure(const cxxopts::ParseResult& a) {
+/// `ranks`: the processes of a data-parallel run, among which the batch is shared out.
+TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
   if (!a.count("out")) throw UsageError("--out RUNDIR is required");
   TrainRun run;
   run.dir = a["out"].as<std::string>();
@@ -267,6 +301,13 @@ TrainRun configure(const cxxopts::ParseResult& a) {
     run.train.validate();
   } catch (const models::SettingError& e) {
     throw usage_error(e);
+  }
+  if (ranks > 1) {
+    try {
+      models::batch_share(run.train.batch, 0, ranks);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--batch: ") + e.what());
+    }
   }
   run.checkpoint_every = a["checkpoint-every"].as<long long>();
   require_range<long long>("checkpoint-every", run.checkpoint_every, 1, 1000000000);
@@ -297,9 +338,9 @@ TrainRun configure(const cxxopts::ParseResult& a) {
 
 /// The trainer, from the run's checkpoint (CSV cut back to it) or fresh (a new CSV and an
 /// iteration-0 checkpoint, so a run directory always holds a loadable checkpoint).
-std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
+std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run, models::DataParallel* parallel) {
   fs::create_directories(run.dir);
-  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train);
+  auto trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train, parallel);
   if (run.resume) {
     trainer->restore(*run.resumed);
     run.resumed.reset();
@@ -315,6 +356,8 @@ std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run) {
               m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "", m.joint_d ? "" : ", one-sample D",
               m.pair_g ? "" : ", one-sample G", m.hidden, run.train.batch, static_cast<long long>(run.train.iters),
               run.data.dir.c_str(), run.data_request.split.c_str(), run.data.origin.c_str());
+  if (parallel)
+    std::printf("data-parallel on %d ranks: %d sequences each per step\n", parallel->size(), run.train.batch / parallel->size());
   if (!run.data.validation_identities.empty())
     std::printf("validation split: %zu of the identities (%s), %zu tracks, held out of training\n", run.data.validation_identities.size(),
                 data::join_identities(run.data.validation_identities).c_str(), run.data.validation.size());
@@ -350,12 +393,25 @@ struct LoopEnd {
   double seconds = 0;
 };
 
-LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
-  const std::unique_ptr<SnapshotSelection> selection = open_selection(run, trainer);
+/// Rank 0's SignalNotice, with the checkpoint on disk.
+void set_signal_notice(const TrainRun& run, std::int64_t last_saved) {
+  g_signal_notice.set("suhmo train: rank 0 was stopped by a signal: under mpirun this means that a rank died or was killed "
+                      "(mpirun names it) or that the job was cancelled; the last complete checkpoint (iteration " +
+                      std::to_string(last_saved) + ") is kept in " + checkpoint_path(run.dir) +
+                      "; continue with --resume, on any number of ranks");
+}
+
+/// The loop of every rank; only the root (rank 0, or the single process) writes.
+LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer, dist::ProcessGroup& group) {
+  const bool root = group.root();
+  const std::unique_ptr<SnapshotSelection> selection = root ? open_selection(run, trainer) : nullptr;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
-  std::ofstream csv(losses_path(run.dir), std::ios::app);
-  if (!csv) throw std::runtime_error("cannot open " + losses_path(run.dir) + " for appending");
+  std::ofstream csv;
+  if (root) {
+    csv.open(losses_path(run.dir), std::ios::app);
+    if (!csv) throw std::runtime_error("cannot open " + losses_path(run.dir) + " for appending");
+  }
   const bool tty = isatty(fileno(stdout));
   const std::int64_t iters = run.train.iters, keep_every = run.train.keep_every;
   const auto start = std::chrono::steady_clock::now();
@@ -363,37 +419,45 @@ LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer) {
   const std::int64_t first = trainer.iteration();
   LoopEnd end;
   end.last_saved = first;
+  auto save = [&] {
+    flush_csv(csv, run.dir, end.last_saved);
+    nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(trainer, run.data));
+    end.last_saved = trainer.iteration();
+    if (root && group.size() > 1) set_signal_notice(run, end.last_saved);
+  };
+  if (root && group.size() > 1) set_signal_notice(run, end.last_saved);
   while (trainer.iteration() < iters) {
+    // The statistics are averaged over the ranks, so all of them see the same non-finite loss.
     models::StepStats s = trainer.step();
     if (!s.finite()) {
       end.reason = LoopEnd::Reason::NonFinite;
       end.last = s;
       break;
     }
-    csv << csv_row(s, elapsed());
     const std::int64_t done = trainer.iteration() - first;
     const bool last = trainer.iteration() == iters;
-    // The snapshot (and its score) before the checkpoint: a run resumed from a checkpoint has
-    // every snapshot up to it, and replays the later ones.
-    if (keep_every > 0 && trainer.iteration() % keep_every == 0) keep_snapshot(run, trainer, selection.get());
-    if (trainer.iteration() % run.checkpoint_every == 0 || last) {
-      flush_csv(csv, run.dir, end.last_saved);
-      nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(trainer, run.data));
-      end.last_saved = trainer.iteration();
+    if (root) {
+      csv << csv_row(s, elapsed());
+      // The snapshot (and its score) before the checkpoint: a run resumed from a checkpoint has
+      // every snapshot up to it, and replays the later ones.
+      if (keep_every > 0 && trainer.iteration() % keep_every == 0) keep_snapshot(run, trainer, selection.get());
+      if (trainer.iteration() % run.checkpoint_every == 0 || last) save();
+      if (!run.quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
+        double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
+        std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
+                    tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate,
+                    format_duration(static_cast<double>(iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(), s.d_loss,
+                    s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
+        std::fflush(stdout);
+      }
     }
-    if (!run.quiet && (tty ? done % 10 == 0 : done % 100 == 0 || last)) {
-      double rate = static_cast<double>(done) / std::max(elapsed(), 1e-9);
-      std::printf("%s iter %lld/%lld  %.2f it/s  ETA %s  D %.3f (frame %.3f marg %.3f joint %.3f)  G %.4f (adv %.3f l2 %.5f)%s",
-                  tty ? "\r" : "", static_cast<long long>(trainer.iteration()), static_cast<long long>(iters), rate,
-                  format_duration(static_cast<double>(iters - trainer.iteration()) / std::max(rate, 1e-9)).c_str(), s.d_loss,
-                  s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, tty ? "" : "\n");
-      std::fflush(stdout);
-    }
-    if (g_stop_signal != 0 || (run.time_budget > 0 && elapsed() >= run.time_budget)) {
-      flush_csv(csv, run.dir, end.last_saved);
-      nn::save_checkpoint(checkpoint_path(run.dir), run_checkpoint(trainer, run.data));
-      end.last_saved = trainer.iteration();
-      end.reason = g_stop_signal != 0 ? LoopEnd::Reason::Signal : LoopEnd::Reason::TimeBudget;
+    // Every rank stops at the same iteration: on a signal to any of them (2), or on rank 0's clock (1).
+    const bool out_of_time = root && run.time_budget > 0 && elapsed() >= run.time_budget;
+    const int stop = group.largest(g_stop_signal != 0 ? 2 : out_of_time ? 1 : 0);
+    if (stop > 0) {
+      if (stop == 2 && g_stop_signal == 0) g_stop_signal = SIGTERM;  // another rank's signal
+      if (root) save();
+      end.reason = stop == 2 ? LoopEnd::Reason::Signal : LoopEnd::Reason::TimeBudget;
       break;
     }
   }
@@ -425,6 +489,116 @@ int report(const char* program, const TrainRun& run, const models::Trainer& trai
   return 0;
 }
 
+// ---- the ranks of a data-parallel run ------------------------------------------------------------
+// The start goes in three steps, each ended by an agreement (every rank says whether it can go
+// on; all go on or all stop), so that nothing is written before every rank has been checked:
+//   1. rank 0 sends its binary's identity and command line; the others compare theirs;
+//   2. rank 0 configures the run (the data: its folder, fingerprint and validation split); the
+//      others load the same folder and check its fingerprint;
+//   3. rank 0 opens the run directory and sends the starting checkpoint; the others restore it.
+
+/// True on every rank when every rank's `failure` is empty; prints this rank's failure.
+bool all_ready(dist::ProcessGroup& group, const char* program, const std::string& failure) {
+  if (!failure.empty()) std::fprintf(stderr, "%s: error: %s\n", program, failure.c_str());
+  const bool ready = group.largest(failure.empty() ? 0 : 1) == 0;
+  if (!ready && failure.empty() && group.root())
+    std::fprintf(stderr, "%s: error: a rank refused to start (its message is above); nothing was trained\n", program);
+  return ready;
+}
+
+std::string command_line(int argc, char** argv) {
+  std::string line;
+  for (int i = 1; i < argc; ++i) line += std::string(argv[i]) + '\n';
+  return line;
+}
+
+/// Runs `step`, turning what it throws into a failure message (and an exit code).
+template <class F>
+std::string attempt(F&& step, int& code) {
+  try {
+    step();
+    return "";
+  } catch (const UsageError& e) {
+    code = 2;
+    return e.what();
+  } catch (const std::exception& e) {
+    code = 1;
+    return e.what();
+  }
+}
+
+/// The trainer of this rank, or null (after the messages) when the ranks do not all start.
+std::unique_ptr<models::Trainer> start_ranks(const cxxopts::ParseResult& a, int argc, char** argv, TrainRun& run,
+                                             dist::ProcessGroup& group, int& code) {
+  const std::string me = "rank " + std::to_string(group.rank());
+  const std::string identity = dist::build_identity() + "\n" + command_line(argc, argv);
+  // 1. the same program and arguments
+  const std::string root_identity = group.broadcast(identity);
+  std::string failure;
+  if (!group.root() && root_identity != identity)
+    failure = root_identity.substr(0, root_identity.find('\n')) != dist::build_identity()
+                  ? me + " runs another program than rank 0 (" + dist::build_identity() + ", rank 0: " +
+                        root_identity.substr(0, root_identity.find('\n')) + "): every node needs the same suhmo binary"
+                  : me + " was started with other arguments than rank 0: every rank needs the same command line";
+  if (!all_ready(group, argv[0], failure)) return nullptr;
+  // 2. the same data
+  std::string records;
+  if (group.root()) {
+    failure = attempt(
+        [&] {
+          run = configure(a, group.size());
+          nn::Checkpoint c;
+          record_run_data(c, run.data);
+          records = nn::serialize_checkpoint(c);
+        },
+        code);
+  }
+  records = group.broadcast(records);
+  if (!group.root() && !records.empty()) {
+    failure = attempt(
+        [&] {
+          const nn::Checkpoint c = nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(records.data()), records.size(),
+                                                        "rank 0's data records");
+          run.dir = a["out"].as<std::string>();
+          run.data_request.split = a["split"].as<std::string>();
+          if (a.count("data")) run.data_request.data = a["data"].as<std::string>();
+          set_threads(a["threads"].as<int>());
+          run.data = prepare_resumed_run_data(run.data_request, run.dir, c);
+        },
+        code);
+    if (!failure.empty()) failure = me + ": " + failure;
+  }
+  if (!all_ready(group, argv[0], failure)) return nullptr;
+  // 3. the same starting point
+  std::unique_ptr<models::Trainer> trainer;
+  std::string start;
+  if (group.root()) {
+    failure = attempt(
+        [&] {
+          trainer = open_or_resume(run, &group);
+          start = nn::serialize_checkpoint(run_checkpoint(*trainer, run.data));
+        },
+        code);
+  }
+  start = group.broadcast(start);
+  if (!group.root() && !start.empty()) {
+    failure = attempt(
+        [&] {
+          const nn::Checkpoint c = nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(start.data()), start.size(),
+                                                        "rank 0's starting checkpoint");
+          run.model = ModelConfig::parse(c.config);
+          run.train = TrainConfig::parse(c.extra.at("train_config"));
+          run.quiet = true;
+          trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train, &group);
+          trainer->restore(c);
+        },
+        code);
+    if (!failure.empty()) failure = me + ": " + failure;
+  }
+  if (!all_ready(group, argv[0], failure)) return nullptr;
+  return trainer;
+}
+
 int run_train(int argc, char** argv) {
   cxxopts::Options opts = train_options(argv[0]);
   auto a = parse_strict(opts, argc, argv);
@@ -432,10 +606,26 @@ int run_train(int argc, char** argv) {
     std::printf("%s\n", opts.help().c_str());
     return 0;
   }
-  TrainRun run = configure(a);
-  std::unique_ptr<models::Trainer> trainer = open_or_resume(run);
-  const LoopEnd end = train_loop(run, *trainer);
-  return report(argv[0], run, *trainer, end);
+  dist::ProcessGroup& group = dist::ProcessGroup::world();
+  if (!group.launched()) {  // one process, as without MPI
+    TrainRun run = configure(a, 1);
+    std::unique_ptr<models::Trainer> trainer = open_or_resume(run, nullptr);
+    const LoopEnd end = train_loop(run, *trainer, group);
+    return report(argv[0], run, *trainer, end);
+  }
+  TrainRun run;
+  int code = 1;
+  std::unique_ptr<models::Trainer> trainer = start_ranks(a, argc, argv, run, group, code);
+  if (!trainer) return code;
+  try {
+    const LoopEnd end = train_loop(run, *trainer, group);
+    return group.root() ? report(argv[0], run, *trainer, end) : end.reason == LoopEnd::Reason::NonFinite ? 1 : 0;
+  } catch (const std::exception& e) {
+    // The others may be waiting for this rank in a collective call: end the whole job.
+    std::fprintf(stderr, "%s: error: rank %d: %s\n", argv[0], group.rank(), e.what());
+    std::fflush(stderr);
+    group.abort(1);
+  }
 }
 
 }  // namespace

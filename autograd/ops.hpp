@@ -3,6 +3,8 @@
 // No implicit broadcasting: shapes must match exactly, or a ShapeError names the op and shapes.
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <vector>
 
 #include "autograd/tape.hpp"
@@ -44,6 +46,10 @@ Var sum_over_rows(Var x);  ///< column sums   (R,C) -> (1,C)
 Var mean_over_rows(Var x); ///< column means  (R,C) -> (1,C)
 Var sum_over_cols(Var x);  ///< row sums      (R,C) -> (R,1)
 Var mean_over_cols(Var x); ///< row means     (R,C) -> (R,1)
+/// Replaces `count` values, in place, by their mean over the processes that share a batch's rows
+/// (data-parallel training); empty: one process.
+using ProcessMean = std::function<void(Real* values, std::size_t count)>;
+Var batch_mean_over_rows(Var x, const ProcessMean& across);  ///< column means of the whole batch  (R,C) -> (1,C)
 
 // ---- ops_shape.cpp -------------------------------------------------------------------------
 Var concat_cols(const std::vector<Var>& parts);  ///< [a b c]  same rows

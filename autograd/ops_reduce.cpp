@@ -58,5 +58,22 @@ Var mean_over_cols(Var x) {
 }
 SUHMO_REGISTER_OP("mean_over_cols");
 
+/// y_j = mean over every row i of the whole batch of x_ij, when the batch's rows are shared out
+/// between processes (data-parallel training, equal R on every process): each computes its
+/// column means and `across` replaces them by their mean over the processes (empty `across`:
+/// one process, mean_over_rows).   (R,C) -> (1,C).   dx_ij += dy_j / R: the local part of the
+/// derivative. The processes' gradients are averaged after the backward pass
+/// (models/data_parallel.hpp), which supplies the remaining 1/N, so d(batch mean)/dx_ij =
+/// 1/(N R) holds for the parameters' gradients as for every other batch-mean loss term.
+Var batch_mean_over_rows(Var x, const ProcessMean& across) {
+  MatMap y = tape().new_value(1, x.cols());
+  y = x.val().colwise().mean();
+  if (across) across(y.data(), static_cast<std::size_t>(y.size()));
+  return make_op("batch_mean_over_rows", y, {x}, [x](const Node& n) {
+    x.grad().rowwise() += n.gradient().row(0) / static_cast<Real>(x.rows());
+  });
+}
+SUHMO_REGISTER_OP("batch_mean_over_rows");
+
 }  // namespace ad
 SUHMO_END

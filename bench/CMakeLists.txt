@@ -12,6 +12,6 @@ target_link_libraries(suhmo PRIVATE suhmo_bench_model_f32)
 add_executable(suhmo_bench ${PROJECT_SOURCE_DIR}/apps/suhmo_bench.cpp ${PROJECT_SOURCE_DIR}/apps/command.cpp
                ${PROJECT_SOURCE_DIR}/apps/cmd_bench.cpp alloc_counter.cpp alloc_hooks.cpp precision_check.cpp
                $<TARGET_OBJECTS:suhmo_f64_objects> $<TARGET_OBJECTS:suhmo_bench_model_f64>)
-target_link_libraries(suhmo_bench PRIVATE suhmo_bench_model_f32 suhmo_f32_objects cxxopts::cxxopts suhmo_build_flags)
+target_link_libraries(suhmo_bench PRIVATE suhmo_bench_model_f32 suhmo_f32_objects suhmo_dist cxxopts::cxxopts suhmo_build_flags)
 # The allocation tracer prints source paths relative to the repository.
 target_compile_definitions(suhmo_bench PRIVATE SUHMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

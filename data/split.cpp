@@ -30,14 +30,20 @@ std::uint64_t fnv1a(std::uint64_t h, const std::string& s) { return fnv1a(h, s.d
 
 std::uint64_t hash_file(std::uint64_t h, const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path.string() + " to fingerprint its dataset");
+  if (!in) throw std::runtime_error("cannot read " + path.string() + " to fingerprint it");
   std::vector<char> buffer(1 << 16);
   while (in) {
     in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
     h = fnv1a(h, buffer.data(), static_cast<std::size_t>(in.gcount()));
   }
-  if (in.bad()) throw std::runtime_error("cannot read " + path.string() + " to fingerprint its dataset");
+  if (in.bad()) throw std::runtime_error("cannot read " + path.string() + " to fingerprint it");
   return h;
+}
+
+std::string hex16(std::uint64_t h) {
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
 }
 
 ValidationSplit partition(std::vector<Track> tracks, std::vector<std::string> held_out) {
@@ -151,9 +157,9 @@ std::string dataset_fingerprint(const std::string& dir) {
     std::sort(files.begin(), files.end());
     for (const std::string& f : files) h = hash_file(fnv1a(h, f), root / f);
   }
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return hex;
+  return hex16(h);
 }
+
+std::string file_fingerprint(const std::string& path) { return hex16(hash_file(kFnvOffset, path)); }
 
 }  // namespace suhmo::data

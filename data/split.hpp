@@ -53,5 +53,7 @@ std::vector<std::string> parse_identities(const std::string& text);
 /// name; without a manifest, every *.npy of the folder in name order. Two folders with the same
 /// fingerprint hold the same tracks. Throws std::runtime_error naming an unreadable file.
 std::string dataset_fingerprint(const std::string& dir);
+/// The same hash of one file's bytes.
+std::string file_fingerprint(const std::string& path);
 
 }  // namespace suhmo::data

@@ -35,9 +35,18 @@ struct Augmented {
   int transformed = 0;
 };
 
-/// Draws one transform per pair from `rng` and applies it to every frame of `positions`.
-/// With probability 0 it returns the frames unchanged and draws nothing.
-Augmented augment_for_discriminators(const std::vector<ad::Var>& positions, const DiscriminatorAugment& options, data::Rng& rng);
+/// Which rows of a batch `positions` holds: rows [first, first + its rows) of `batch` (data-parallel
+/// training shares a batch's rows out between processes; batch 0 = all of it).
+struct BatchRows {
+  Index first = 0;
+  Index batch = 0;
+};
+
+/// Draws one transform per pair of the whole batch from `rng` (the same draws whichever rows are
+/// held) and applies the held rows' to every frame of `positions`. `transformed` counts the held
+/// rows. With probability 0 it returns the frames unchanged and draws nothing.
+Augmented augment_for_discriminators(const std::vector<ad::Var>& positions, const DiscriminatorAugment& options, data::Rng& rng,
+                                     BatchRows rows = {});
 
 }  // namespace losses
 SUHMO_END

@@ -11,7 +11,7 @@ Var stacked_velocities(const std::vector<Var>& positions) {
   return ad::concat_rows(v);
 }
 
-Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments) {
+Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across) {
   ad::check_shape(velocities.cols() == directions.rows() && real_moments.rows() == 1 && real_moments.cols() == directions.cols(),
                   "velocity_moment_matching", "needs velocities (N, D), directions (D, K) and moments (1, K)");
   ad::check_shape(real_moments.minCoeff() > 0, "velocity_moment_matching", "needs positive real moments");
@@ -22,9 +22,9 @@ Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& r
   MatMap inverse = ad::tape().new_value(1, real_moments.cols());
   inverse = real_moments.cwiseInverse();
   Var c = ad::matmul(velocities, ad::tape().constant(directions));
-  Var moments = ad::mean_over_rows(ad::square(c));
+  Var moments = ad::batch_mean_over_rows(ad::square(c), across);
   Var ratio = ad::sub(ad::log(ad::add(moments, ad::tape().constant(offset))), ad::tape().constant(target));
-  Var bias = ad::mul_rowvec(ad::square(ad::mean_over_rows(c)), ad::tape().constant(inverse));
+  Var bias = ad::mul_rowvec(ad::square(ad::batch_mean_over_rows(c, across)), ad::tape().constant(inverse));
   return ad::mean_all(ad::add(ad::square(ratio), bias));
 }
 

@@ -29,8 +29,9 @@ using ad::Var;
 /// Per-frame velocities x_t - x_{t-1} of a list of positions (B, 136), stacked: (B (T-1), 136).
 Var stacked_velocities(const std::vector<Var>& positions);
 
-/// L above. `directions` (D, K) and `real_moments` (1, K, all > 0) are constants.
-Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments);
+/// L above. `directions` (D, K) and `real_moments` (1, K, all > 0) are constants. m and mu are
+/// moments of the whole batch: with `across`, of every process's rows (ad::batch_mean_over_rows).
+Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across = {});
 
 }  // namespace losses
 SUHMO_END

@@ -128,7 +128,7 @@ VelocityStatistics velocity_statistics(int modes, const data::WindowSampler& sam
 }
 }  // namespace
 
-Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks)
+Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
     : model_(model),
       train_(train),
       rng_(train.seed),
@@ -137,6 +137,8 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   estimate_feature_scales(model_, sampler_, train.seed + 1);
   model_.validate();
   train_.validate();
+  parallel_ = parallel;
+  share_ = parallel_ ? batch_share(train_.batch, parallel_->rank(), parallel_->size()) : BatchShare{0, train_.batch};
   generator_ = make_generator(model_, rng_);
   if (model_.output_space == OutputSpace::PoseExpression) {
     // Measured once on the training tracks (not windows: a track's own mean shape needs the
@@ -181,14 +183,15 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
 Trainer::RealBatch Trainer::draw_batch() {
   // Windows hold 2 history + max_observed + pred_len frames; this step observes k of them, so
   // its sequence starts max_observed - k frames in (the paper: "up to 5 observed frames").
+  // Every process draws the whole batch (the same random stream) and keeps its share of the rows.
   std::vector<TrackMatrix> windows = sampler_.sample(train_.batch, data_rng_);
   const int k = 1 + static_cast<int>(data::uniform_index(data_rng_, static_cast<std::uint64_t>(model_.max_observed)));
   const int first = model_.max_observed - k;
   const int frames = 2 + k + model_.pred_len;
   RealBatch batch{{}, k};
   for (int t = 0; t < frames; ++t) {
-    MatMap x = ad::tape().new_value(train_.batch, kFrameDim);
-    for (int b = 0; b < train_.batch; ++b) x.row(b) = windows[b].row(first + t).cast<Real>();
+    MatMap x = ad::tape().new_value(share_.rows, kFrameDim);
+    for (int b = 0; b < share_.rows; ++b) x.row(b) = windows[share_.first + b].row(first + t).cast<Real>();
     batch.positions.push_back(ad::tape().constant(x));
   }
   return batch;
@@ -239,8 +242,9 @@ double Trainer::discriminator_step(StepStats& stats) {
     Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
     fake_positions = fake_sequence(real, r, burn_in);
   }
-  losses::Augmented real_seen = losses::augment_for_discriminators(real.positions, d_augment_, data_rng_);
-  losses::Augmented fake_seen = losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_);
+  const losses::BatchRows rows{share_.first, train_.batch};
+  losses::Augmented real_seen = losses::augment_for_discriminators(real.positions, d_augment_, data_rng_, rows);
+  losses::Augmented fake_seen = losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_, rows);
   stats.augmented_real = real_seen.transformed;
   stats.augmented_fake = fake_seen.transformed;
   std::vector<Var> real_features = sequence_features(real_seen.positions);
@@ -256,6 +260,7 @@ double Trainer::discriminator_step(StepStats& stats) {
   stats.d_joint = hinge(sr.joint, sf.joint);
   ad::tape().backward(loss);
   constant_weights.reset();
+  average_gradients(discriminators_->params());
   stats.d_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(discriminators_->params(), train_.clip)
                                       : nn::global_grad_norm(discriminators_->params());
   adam_d_->step();
@@ -297,7 +302,8 @@ void Trainer::generator_step(StepStats& stats) {
     // D judges what it was trained on: augmented sequences (G's gradient passes through the transform).
     std::vector<Var> judged = fake_features;
     if (d_augment_.probability > 0) {
-      losses::Augmented seen = losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_);
+      losses::Augmented seen =
+          losses::augment_for_discriminators(fake_positions, d_augment_, data_rng_, {share_.first, train_.batch});
       stats.augmented_g = seen.transformed;
       judged = sequence_features(seen.positions);
     }
@@ -307,10 +313,12 @@ void Trainer::generator_step(StepStats& stats) {
     loss = ad::add(loss, adv);
   }
   if (train_.lambda_speed > 0) {
+    ad::ProcessMean across_processes;
+    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
     // The graded frames and the frame before them.
     const auto from = static_cast<std::ptrdiff_t>(fake_positions.size()) - model_.pred_len - 1;
     Var speed = losses::velocity_moment_matching(losses::stacked_velocities({fake_positions.begin() + from, fake_positions.end()}),
-                                                 speed_directions_, speed_moments_);
+                                                 speed_directions_, speed_moments_, across_processes);
     stats.g_speed = speed.val()(0, 0);
     loss = ad::add(loss, ad::scale(speed, static_cast<Real>(train_.lambda_speed)));
   }
@@ -322,6 +330,7 @@ void Trainer::generator_step(StepStats& stats) {
   }
   ad::tape().backward(loss);
   constant_weights.reset();
+  average_gradients(generator_->params());
   stats.g_grad_norm = train_.clip > 0 ? nn::clip_grad_norm(generator_->params(), train_.clip)
                                       : nn::global_grad_norm(generator_->params());
   adam_g_->step();
@@ -343,8 +352,37 @@ StepStats Trainer::step() {
   StepStats stats;
   if (model_.adversarial) discriminator_step(stats);
   generator_step(stats);
+  average_statistics(stats);
   stats.iteration = ++iteration_;
   return stats;
+}
+
+void Trainer::average_gradients(ad::ParamStore& store) const {
+  if (parallel_) parallel_->average(store.grads(), store.size());
+}
+
+void Trainer::average_statistics(StepStats& s) const {
+  // The gradient norms are already global (taken after the average), and the observed length
+  // and burn-in are drawn alike everywhere; the losses and counts are of this process's rows.
+  if (!parallel_) return;
+  double values[] = {s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_speed,
+                     double(s.augmented_real), double(s.augmented_fake), double(s.augmented_g)};
+  parallel_->average(values);
+  const double n = parallel_->size();
+  s.d_loss = values[0], s.d_frame = values[1], s.d_marginal = values[2], s.d_joint = values[3];
+  s.g_loss = values[4], s.g_adversarial = values[5], s.g_l2 = values[6], s.g_reconstruction = values[7], s.g_speed = values[8];
+  s.augmented_real = static_cast<int>(std::lround(values[9] * n));
+  s.augmented_fake = static_cast<int>(std::lround(values[10] * n));
+  s.augmented_g = static_cast<int>(std::lround(values[11] * n));
+}
+
+BatchShare batch_share(int batch, int rank, int size) {
+  if (size < 1 || rank < 0 || rank >= size) throw std::invalid_argument("batch_share: rank " + std::to_string(rank) + " of " + std::to_string(size));
+  if (batch % (2 * size) != 0)
+    throw std::invalid_argument("batch " + std::to_string(batch) + " must be divisible by 2 x " + std::to_string(size) +
+                                " processes, so that each holds whole pairs of sequences");
+  const int rows = batch / size;
+  return {rank * rows, rows};
 }
 
 nn::Checkpoint Trainer::checkpoint() const {

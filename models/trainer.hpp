@@ -15,6 +15,7 @@
 #include "losses/d_augment.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/config_table.hpp"
+#include "models/data_parallel.hpp"
 #include "models/discriminator.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/optim.hpp"
@@ -53,7 +54,11 @@ struct StepStats {
 
 class Trainer {
  public:
-  Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks);
+  /// With `parallel` (kept, not owned), this is one process of a data-parallel run: TrainConfig::
+  /// batch is the global batch, this process trains on its share of the rows and averages the
+  /// gradients (and the step's statistics) with the others; every process then holds the same
+  /// model, equal within float32 summation error to a single process's on the whole batch.
+  Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel = nullptr);
 
   StepStats step();
   std::int64_t iteration() const { return iteration_; }
@@ -81,6 +86,8 @@ class Trainer {
   std::optional<ad::ConstantOperandScope> weights_constant_until_update() const;
   double discriminator_step(StepStats& stats);
   void generator_step(StepStats& stats);
+  void average_gradients(ad::ParamStore& store) const;
+  void average_statistics(StepStats& stats) const;
 
   ModelConfig model_;
   TrainConfig train_;
@@ -93,6 +100,8 @@ class Trainer {
   losses::DiscriminatorAugment d_augment_;
   Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
   std::int64_t iteration_ = 0;
+  DataParallel* parallel_ = nullptr;
+  BatchShare share_;  ///< this process's rows of each batch
 };
 
 /// Model kind written into checkpoints.

@@ -10,8 +10,10 @@
 #   raster                       data
 #   media, metrics               raster, data, io (metrics does not use media)
 #   bench                        autograd, nn, models, losses, data, io
-#   apps                         any library folder and bench
-#   tests, fuzz, examples        anything but apps (the tests run the suhmo binary instead)
+#   dist                         autograd, models, data, io (the only folder that calls MPI)
+#   apps                         any library folder, bench and dist
+#   tests, fuzz, examples        anything but apps (the tests run the suhmo binary instead); fuzz and
+#                                examples not dist
 #
 #   scripts/check_layers.sh [REPO]     (ctest runs it as check_layers)
 set -euo pipefail
@@ -21,8 +23,9 @@ declare -A allowed=(
   [io]="" [autograd]="" [nn]="autograd io" [losses]="autograd nn data" [models]="autograd nn losses data io"
   [data]="io" [raster]="data" [media]="raster data io" [metrics]="raster data io"
   [bench]="autograd nn models losses data io"
-  [apps]="io autograd nn losses models data raster media metrics bench"
-  [tests]="io autograd nn losses models data raster media metrics bench tests"
+  [dist]="autograd models data io"
+  [apps]="io autograd nn losses models data raster media metrics bench dist"
+  [tests]="io autograd nn losses models data raster media metrics bench dist tests"
   [fuzz]="io autograd nn losses models data raster media metrics"
   [examples]="io autograd nn losses models data raster media metrics"
 )

@@ -3,7 +3,7 @@
 # Optional parts: SUHMO_SETUP_MEDIA=0 skips dlib/FFmpeg/giflib (extraction, GIFs);
 #                 SUHMO_SETUP_TORCH=1 adds python3-torch + OpenBLAS (only for the PyTorch cross-check and benchmarks).
 set -euo pipefail
-packages=(build-essential cmake g++ libeigen3-dev catch2 libcxxopts-dev libstb-dev libdnnl-dev)
+packages=(build-essential cmake g++ libeigen3-dev catch2 libcxxopts-dev libstb-dev libdnnl-dev libopenmpi-dev openmpi-bin)
 if [ "${SUHMO_SETUP_MEDIA:-1}" = 1 ]; then
   packages+=(libdlib-dev libdlib-data libavformat-dev libavcodec-dev libswscale-dev libavutil-dev libgif-dev
              libblas-dev liblapack-dev pkg-config)

@@ -38,3 +38,15 @@ endforeach()
 
 # The folders' include layering (scripts/check_layers.sh): no cycle, no dependency upwards.
 add_test(NAME check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh ${PROJECT_SOURCE_DIR})
+
+# Data-parallel training (build with SUHMO_MPI): a float32 suite run under mpirun on 2 ranks
+# (ctest -L mpi runs it alone), and the CLI's multi-rank behaviour (tests/mpi/train_ranks.sh).
+if(SUHMO_MPI)
+  find_program(SUHMO_MPIEXEC NAMES mpirun mpiexec HINTS ${MPIEXEC_EXECUTABLE})
+  add_executable(suhmo_tests_mpi mpi/test_data_parallel.cpp)
+  target_link_libraries(suhmo_tests_mpi PRIVATE suhmo_f32_objects suhmo_dist Catch2::Catch2WithMain suhmo_build_flags)
+  add_test(NAME mpi_data_parallel
+           COMMAND ${SUHMO_MPIEXEC} --allow-run-as-root --oversubscribe -np 2 $<TARGET_FILE:suhmo_tests_mpi> --order decl)
+  add_test(NAME mpi_train_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/train_ranks.sh $<TARGET_FILE:suhmo> ${SUHMO_MPIEXEC})
+  set_tests_properties(mpi_data_parallel mpi_train_ranks PROPERTIES LABELS mpi TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
+endif()

@@ -84,6 +84,7 @@ const std::vector<OpRow>& op_table() {
       {"mean_all", {{3, 4}}, {}, [](auto& x) { return mean_all(x[0]); }},
       {"sum_over_rows", {{3, 4}}, {}, [](auto& x) { return sum_over_rows(x[0]); }},
       {"mean_over_rows", {{3, 4}}, {}, [](auto& x) { return mean_over_rows(x[0]); }},
+      {"batch_mean_over_rows", {{3, 4}}, {}, [](auto& x) { return batch_mean_over_rows(x[0], {}); }},
       {"sum_over_cols", {{3, 4}}, {}, [](auto& x) { return sum_over_cols(x[0]); }},
       {"mean_over_cols", {{3, 4}}, {}, [](auto& x) { return mean_over_cols(x[0]); }},
       {"concat_cols", {{3, 2}, {3, 4}, {3, 1}}, {}, [](auto& x) { return concat_cols({x[0], x[1], x[2]}); }},
