@@ -11,9 +11,11 @@ option(SUHMO_WITH_ONEDNN "Run the float32 build's large matrix products on oneDN
 option(SUHMO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 # Data-parallel `suhmo train` under mpirun/srun (dist/): on by default when an MPI (Debian:
 # libopenmpi-dev) is found; OFF builds exactly the single-process program.
+# MPI's C API, from C++ (without the deprecated C++ bindings).
+set(MPI_CXX_SKIP_MPICXX TRUE)
 if(NOT DEFINED SUHMO_MPI)
-  find_package(MPI COMPONENTS C QUIET)
-  set(SUHMO_MPI_DEFAULT ${MPI_C_FOUND})
+  find_package(MPI COMPONENTS CXX QUIET)
+  set(SUHMO_MPI_DEFAULT ${MPI_CXX_FOUND})
 else()
   set(SUHMO_MPI_DEFAULT OFF)
 endif()
@@ -31,8 +33,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(cxxopts REQUIRED)
 if(SUHMO_MPI)
-  find_package(MPI COMPONENTS C)
-  if(NOT MPI_C_FOUND)
+  find_package(MPI COMPONENTS CXX)
+  if(NOT MPI_CXX_FOUND)
     message(FATAL_ERROR "SUHMO_MPI is ON but no MPI was found: install libopenmpi-dev and openmpi-bin (scripts/setup.sh does) "
                         "or configure with -DSUHMO_MPI=OFF (single-process training only)")
   endif()
@@ -128,7 +130,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 if(SUHMO_MPI)
   add_library(suhmo_dist OBJECT dist/build_identity.cpp dist/process_group_mpi.cpp)
-  target_link_libraries(suhmo_dist PUBLIC MPI::MPI_C)
+  target_link_libraries(suhmo_dist PUBLIC MPI::MPI_CXX)
   target_compile_definitions(suhmo_dist PUBLIC SUHMO_HAVE_MPI=1)
 else()
   add_library(suhmo_dist OBJECT dist/build_identity.cpp dist/process_group_single.cpp)

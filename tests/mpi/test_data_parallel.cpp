@@ -3,11 +3,13 @@
 // (label mpi): every rank trains the same model twice, alone on the whole batch and together
 // with the other ranks on its share of it, and compares losses and weights after every step.
 //
-// Tolerance: the two differ only in float32 summation order (a batch's sum split between ranks,
-// GEMMs over fewer rows), about 1e-7 relative per sum; over 20 Adam steps that grows, but stays
-// below kTolerance relative (of the largest weight or loss) when the data-parallel step is right,
-// while one wrong row share, a missed average or an augmentation drawn per rank moves losses by
-// 1e-2 and more in the first steps.
+// Tolerance: the two differ only in float32 summation order (a batch's sums split between ranks,
+// products over fewer rows), about 1e-7 relative in the first step. A GAN's steps amplify such
+// differences: at the default learning rates (2e-4 / 1e-4) 20 iterations end with losses and
+// gradient norms within 2.4e-5 relative and weights within 1e-5 (measured, both variants), so
+// kTolerance = 2e-4 leaves a margin of 8x; at 1e-3 the difference doubles every iteration and
+// reaches 0.3 by iteration 20, so the test keeps the default rates. A wrong row share, a missed
+// average or augmentation drawn per rank moves the first step's losses by far more than 2e-4.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -45,12 +47,10 @@ Setup setup(models::Variant variant) {
   s.model.min_window = 3;
   s.model.velocity_modes = 4;
   s.train.batch = 8;
-  s.train.lr_g = 1e-3;
-  s.train.lr_d = 1e-3;
   s.train.d_augment = 0.5;
   s.train.d_augment_noise = 1e-3;
   s.train.burn_in = 6;
-  s.train.lambda_speed = 1;
+  s.train.lambda_speed = 0.1;
   s.train.ema_decay = 0.9;
   data::SynthOptions o;
   o.clips = 4;
