@@ -25,12 +25,14 @@ grep -q "data-parallel on 2 ranks: 4 sequences each" "$work/log1" || { cat "$wor
 [ "$(rows "$work/run")" = 18 ] || fail "after resuming: $(rows "$work/run") rows, expected 18"
 awk -F, 'NR > 1 && $1 != NR - 1 { exit 1 }' "$work/run/losses.csv" || fail "losses.csv rows out of order"
 
-# The same 18 iterations in one process: the same losses within float32 summation error.
+# The same 18 iterations in one process: the same losses up to float32 summation error, which
+# the cpu preset's learning rates amplify to about 2e-3 by iteration 18 (measured; the strict
+# equivalence test is suhmo_tests_mpi); a missed average or a wrong share differs by far more.
 "$suhmo" train --out "$work/alone" "${small[@]}" --iters 18 > /dev/null 2>&1 || fail "1 process did not train"
 paste -d, "$work/run/losses.csv" "$work/alone/losses.csv" | awk -F, 'NR > 1 {
     for (c = 4; c <= 14; ++c) { d = $c - $(c + 15); if (d < 0) d = -d; s = $c < 0 ? -$c : $c; if (s < 1) s = 1; if (d / s > worst) worst = d / s }
-  } END { printf "train_ranks: largest relative difference of 2-rank and 1-process losses over 18 iterations: %.2e\n", worst; exit worst > 2e-4 }' ||
-  fail "2 ranks and 1 process differ by more than 2e-4"
+  } END { printf "train_ranks: largest relative difference of 2-rank and 1-process losses over 18 iterations: %.2e\n", worst; exit worst > 1e-2 }' ||
+  fail "2 ranks and 1 process differ by more than 1e-2"
 
 # A batch that does not share out into pairs: refused before anything is written.
 if "${mpi[@]}" -np 2 "$suhmo" train --out "$work/odd" "${small[@]}" --batch 6 --iters 2 > "$work/log4" 2>&1; then fail "batch 6 on 2 ranks accepted"; fi
