@@ -10,7 +10,9 @@ mpirun=$2
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mpi=("$mpirun" --allow-run-as-root --oversubscribe)
-small=(--data synthetic --hidden 16 --embed 16 --embed-d 8 --pred-len 8 --batch 8 --keep-every 0 --threads 1 --quiet)
+# Learning rates below the cpu preset's, so that float32 summation differences between 2 ranks and 1
+# process are not amplified by the GAN into the size of a real bug within 18 iterations.
+small=(--data synthetic --hidden 16 --embed 16 --embed-d 8 --pred-len 8 --batch 8 --lr-g 1e-4 --lr-d 5e-5 --keep-every 0 --threads 1 --quiet)
 fail() { echo "train_ranks: FAIL: $*" >&2; exit 1; }
 rows() { echo $(($(wc -l < "$1/losses.csv") - 1)); }
 
@@ -26,8 +28,8 @@ grep -q "data-parallel on 2 ranks: 4 sequences each" "$work/log1" || { cat "$wor
 awk -F, 'NR > 1 && $1 != NR - 1 { exit 1 }' "$work/run/losses.csv" || fail "losses.csv rows out of order"
 
 # The same 18 iterations in one process: the same losses up to float32 summation error, which
-# the cpu preset's learning rates amplify to about 2e-3 by iteration 18 (measured; the strict
-# equivalence test is suhmo_tests_mpi); a missed average or a wrong share differs by far more.
+# the GAN amplifies over the iterations (the strict equivalence test is suhmo_tests_mpi); a missed
+# average or a wrong share differs by far more.
 "$suhmo" train --out "$work/alone" "${small[@]}" --iters 18 > /dev/null 2>&1 || fail "1 process did not train"
 paste -d, "$work/run/losses.csv" "$work/alone/losses.csv" | awk -F, 'NR > 1 {
     for (c = 4; c <= 14; ++c) { d = $c - $(c + 15); if (d < 0) d = -d; s = $c < 0 ? -$c : $c; if (s < 1) s = 1; if (d / s > worst) worst = d / s }
