@@ -27,6 +27,7 @@
 
 #ifdef SUHMO_HAVE_EXTRACT
 #include "apps/animation_output.hpp"
+#include "apps/cli_files.hpp"
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "io/atomic_file.hpp"
@@ -112,6 +113,7 @@ int run_animate(int argc, char** argv) {
   const double fps = a["fps"].as<double>();
   require(std::isfinite(fps) && fps > 0 && fps <= 100, "--fps must be in (0, 100]");
   suhmo::cli::set_threads(a["threads"].as<int>());
+  suhmo::cli::require_files({{"--out", out}, {"--landmarks-out", track_out}, {"--json", json_out}}, {{"--image", image}});
 
   // Cheap checks first: the run directory, then the photo, before loading the dlib model (~1 s).
   const suhmo::cli::ResolvedCheckpoint chosen =

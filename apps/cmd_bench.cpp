@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "apps/command.hpp"
+#include "apps/run_dir.hpp"
 #include "autograd/gemm.hpp"
 #include "autograd/gemm_onednn.hpp"
 #include "autograd/ops.hpp"
@@ -467,7 +468,7 @@ int run_bench(int argc, char** argv) {
        cxxopts::value<bool>()->default_value("false"))
       ("quiet", "no human-readable line", cxxopts::value<bool>()->default_value("false"))
       ("h,help", "this help");
-  auto a = opts.parse(argc, argv);
+  auto a = parse_strict(opts, argc, argv);
   if (a.count("help")) {
     std::printf("%s\n", opts.help().c_str());
     return 0;
@@ -475,6 +476,7 @@ int run_bench(int argc, char** argv) {
   const int threads = a["threads"].as<int>();
   const Index H = a["hidden"].as<int>(), B = a["batch"].as<int>();
   const int iters = a["iters"].as<int>(), untimed_iters = a["untimed-iters"].as<int>();
+  suhmo::cli::require_range("threads", threads, 1, 256);  // the same bound as every other command's
   if (threads < 1 || H < 1 || B < 2 || B % 2 || iters < 1 || untimed_iters < 0)
     throw UsageError("--threads >= 1, --hidden >= 1, --batch even >= 2, --iters >= 1, --untimed-iters >= 0");
   const std::string model = a["model"].as<std::string>(), variant_s = a["variant"].as<std::string>();

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "apps/cli_files.hpp"
 #include "apps/run_dir.hpp"
 #include "io/atomic_file.hpp"
 #include "data/dataset.hpp"
@@ -148,6 +149,7 @@ int run_eval(int argc, char** argv) {
     if (json_path.empty() || fs::is_directory(json_path)) throw UsageError("--json needs a file path, got '" + json_path + "'");
     if (!parent.empty() && !fs::is_directory(parent)) throw UsageError("--json: directory " + parent.string() + " does not exist");
   }
+  require_files({{"--json", json_path}}, {{"--generated", from_file ? a["generated"].as<std::string>() : ""}});
 
   auto validate_options = [&] {
     try {

@@ -8,6 +8,7 @@
 // with media support (target suhmo_extract, which defines SUHMO_HAVE_EXTRACT). Without it the
 // command is still listed and says so, instead of vanishing from `suhmo --help`.
 #include <cxxopts.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <string>
 
 #include "apps/command.hpp"
+#include "apps/cli_files.hpp"
 #include "apps/run_dir.hpp"
 
 #ifdef SUHMO_HAVE_EXTRACT
@@ -118,6 +120,19 @@ int run_extract(int argc, char** argv) {
     return 0;
   }
   const Args a = parse(r);
+  suhmo::cli::require_files({{"--out", a.out}}, {{a.is_image ? "--image" : "--video", a.input}, {"--model", a.model}});
+  if (!a.dataset.empty()) {
+    // The dataset gets its own copy of the track (SPLIT/NAME.npy, listed in its manifest): an
+    // --out inside it would be a second, unlisted file there.
+    std::error_code ec;
+    std::filesystem::path dataset = std::filesystem::weakly_canonical(std::filesystem::absolute(a.dataset), ec);
+    if (dataset.filename().empty()) dataset = dataset.parent_path();  // "data/" -> "data"
+    const std::filesystem::path out = std::filesystem::weakly_canonical(std::filesystem::absolute(a.out), ec);
+    const auto [end, rest] = std::mismatch(dataset.begin(), dataset.end(), out.begin(), out.end());
+    if (!dataset.empty() && end == dataset.end())
+      throw UsageError("--out " + a.out + " is inside the --append-to dataset " + a.dataset +
+                       ", which gets its own listed copy of the track; put --out outside it");
+  }
   suhmo::media::ExtractOptions opt;
   opt.model_path = a.model;
   opt.fps = a.fps;

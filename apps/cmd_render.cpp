@@ -20,6 +20,7 @@
 
 #include "apps/animation_output.hpp"
 #include "apps/command.hpp"
+#include "apps/cli_files.hpp"
 #include "apps/run_dir.hpp"
 #include "data/npy.hpp"
 #include "media/image_io.hpp"
@@ -199,6 +200,10 @@ int run_render(int argc, char** argv) {
     return 0;
   }
   const Args a = parse(parsed);
+  const std::vector<suhmo::cli::FlagPath> inputs{{"--input", a.input}, {"--background", a.background}};
+  // A frame folder is made (or refilled) by make_folder; a single file is checked here.
+  suhmo::cli::require_files(a.kind == OutKind::kFolder ? std::vector<suhmo::cli::FlagPath>{} : std::vector<suhmo::cli::FlagPath>{{"--out", a.out}},
+                            inputs);
   std::vector<suhmo::TrackMatrix> samples = select(media::samples_from_array(suhmo::data::read_npy(a.input), a.input), a);
   const media::Renderer r(std::move(samples), render_options(a));
   media::MotionMapOptions mm;

@@ -36,7 +36,10 @@ int run_synth(int argc, char** argv) {
   o.seed = args["seed"].as<std::uint64_t>();
   o.width = args["width"].as<double>();
   o.height = args["height"].as<double>();
-  if (args.count("test-clips")) o.test_clips = args["test-clips"].as<int>();
+  if (args.count("test-clips")) {
+    o.test_clips = args["test-clips"].as<int>();  // -1 inside means "the default share": not a value to give
+    suhmo::cli::require_range("test-clips", o.test_clips, 0, o.clips);
+  }
   try {
     suhmo::data::validate(o);
   } catch (const std::invalid_argument& e) {

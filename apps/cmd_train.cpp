@@ -1,6 +1,7 @@
 // suhmo train: trains SUHMo (either variant, or a baseline/ablation) into a run directory, with
 // progress on the terminal, a CSV of every loss, atomic checkpoints, --resume, and a clean stop
-// on SIGINT/SIGTERM (checkpoint saved) or on a non-finite loss (last good checkpoint kept).
+// on SIGINT/SIGTERM/SIGHUP (checkpoint saved) or on a non-finite loss (last good checkpoint
+// kept). The run directory is locked (io/dir_lock.hpp) while a trainer writes it.
 // The model and training settings and their flags come from the tables in models/ (see
 // models/model_settings.inc); this file adds the flags that drive a run and the presets.
 //
@@ -10,6 +11,7 @@
 // that they run the same binary, command line and data, and follow.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -31,6 +33,8 @@
 #include "data/synth.hpp"
 #include "dist/process_group.hpp"
 #include "io/atomic_file.hpp"
+#include "io/dir_lock.hpp"
+#include "io/memory.hpp"
 #include "models/trainer.hpp"
 
 namespace suhmo::cli {
@@ -209,9 +213,22 @@ nn::Checkpoint run_checkpoint(const models::Trainer& trainer, const RunData& dat
   return c;
 }
 
+/// Upper estimate of the memory a training run holds at once: the tape of one step (every value
+/// and gradient of G's rollout and the discriminators' passes, linear in batch x sequence
+/// length x width) and the parameters with their gradients and Adam moments (quadratic in the
+/// width). Constants fitted to the peak RSS of `train --iters 2 --threads 1` on the cpu preset
+/// (hidden 16/256/64 at batch 4/64/256: 55/811/694 MB), plus a quarter as margin.
+std::uint64_t training_memory_estimate(const ModelConfig& m, const TrainConfig& t) {
+  const double width = std::max({m.hidden, m.variant == models::Variant::Transformer ? m.embed : 0, m.embed_d});
+  const double steps = 2.0 + m.max_observed + t.burn_in + m.pred_len;
+  const double bytes = 64e6 + 2800.0 * width * width + 90.0 * t.batch * steps * width;
+  return static_cast<std::uint64_t>(1.25 * bytes);
+}
+
 /// Everything `suhmo train` was asked to do.
 struct TrainRun {
   std::string dir;
+  std::unique_ptr<io::DirectoryLock> lock;  ///< held from before the run is read until the process ends
   bool resume = false;
   ModelConfig model;
   TrainConfig train;
@@ -236,7 +253,9 @@ cxxopts::Options train_options(const char* program) {
      cxxopts::value<std::string>())
     ("split", "manifest split to train on", cxxopts::value<std::string>()->default_value("train"))
     ("out", "run directory (checkpoint.bin, losses.csv)", cxxopts::value<std::string>())
-    ("resume", "continue the run in --out from its checkpoint (only --iters and --keep-every may change)")
+    ("resume", "continue the run in --out from its checkpoint, on the data it records (only --iters and --keep-every may change)")
+    ("resume-on-other-data", "with --resume: continue on the --data given although it is not the run's dataset, or on the "
+                             "run's dataset although it changed since the checkpoint (the run records that data from then on)")
     ("preset", preset_help, cxxopts::value<std::string>()->default_value("cpu"))
     ("threads", "OpenMP threads (0 = OMP_NUM_THREADS or all cores)", cxxopts::value<int>()->default_value("0"))
     ("checkpoint-every", "iterations between checkpoints", cxxopts::value<long long>()->default_value("200"))
@@ -261,8 +280,11 @@ void read_checkpoint_configuration(TrainRun& run) {
   try {
     run.model = ModelConfig::parse(c.config);
     run.train = TrainConfig::parse(it->second);
+    // Checked here, before any flag changes them: a bad value is the checkpoint's, not a flag's.
+    run.model.validate();
+    run.train.validate();
   } catch (const std::invalid_argument& e) {
-    throw nn::CheckpointError(path + ": " + e.what());
+    throw nn::CheckpointError(path + ": its configuration: " + e.what());
   }
 }
 
@@ -287,7 +309,10 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
   TrainRun run;
   run.dir = a["out"].as<std::string>();
   run.resume = a.count("resume") > 0;
+  if (a.count("resume-on-other-data") && !run.resume) throw UsageError("--resume-on-other-data needs --resume");
   set_threads(a["threads"].as<int>());
+  // Locked before the run is read, so a second trainer is told who holds it, not half a story.
+  if (fs::is_directory(run.dir)) run.lock = std::make_unique<io::DirectoryLock>(run.dir);
   if (run.resume) {
     if (a.count("preset")) throw UsageError("--preset cannot change on --resume (the run's configuration is in its checkpoint)");
     read_checkpoint_configuration(run);
@@ -309,6 +334,10 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
       throw UsageError(std::string("--batch: ") + e.what());
     }
   }
+  // Before the data is read and anything is written: a step that cannot fit is refused now,
+  // not with std::bad_alloc after the iteration-0 checkpoint.
+  io::require_memory(training_memory_estimate(run.model, run.train),
+                     "a training step of --batch " + std::to_string(run.train.batch) + " at --hidden " + std::to_string(run.model.hidden));
   run.checkpoint_every = a["checkpoint-every"].as<long long>();
   require_range<long long>("checkpoint-every", run.checkpoint_every, 1, 1000000000);
   run.time_budget = a["time-budget"].as<double>();
@@ -316,6 +345,7 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
   run.quiet = a.count("quiet") > 0;
   run.data_request.split = a["split"].as<std::string>();
   if (a.count("data")) run.data_request.data = a["data"].as<std::string>();
+  run.data_request.allow_other_data = a.count("resume-on-other-data") > 0;
   if (flag_given(a, "validation_share")) run.data_request.validation_share = run.train.validation_share;
   run.data_request.default_share = run.train.validation_share;
   // The data before the run directory: a bad --data or validation split leaves nothing behind.
@@ -339,10 +369,20 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
 /// The trainer, from the run's checkpoint (CSV cut back to it) or fresh (a new CSV and an
 /// iteration-0 checkpoint, so a run directory always holds a loadable checkpoint).
 std::unique_ptr<models::Trainer> open_or_resume(TrainRun& run, models::DataParallel* parallel) {
-  fs::create_directories(run.dir);
+  if (!run.lock) {
+    fs::create_directories(run.dir);
+    run.lock = std::make_unique<io::DirectoryLock>(run.dir);
+    // Another trainer may have started a run here since configure() looked.
+    if (fs::exists(checkpoint_path(run.dir)))
+      throw UsageError(run.dir + " already holds a run (checkpoint.bin); use --resume to continue it or another --out");
+  }
   auto trainer = std::make_unique<models::Trainer>(run.model, run.train, run.data.train, parallel);
   if (run.resume) {
-    trainer->restore(*run.resumed);
+    try {
+      trainer->restore(*run.resumed);
+    } catch (const nn::CheckpointError& e) {
+      throw nn::CheckpointError(checkpoint_path(run.dir) + ": " + e.what());
+    }
     run.resumed.reset();
     truncate_csv(losses_path(run.dir), trainer->iteration());
     std::printf("resuming %s at iteration %lld of %lld\n", run.dir.c_str(), static_cast<long long>(trainer->iteration()),
@@ -405,8 +445,8 @@ void set_signal_notice(const TrainRun& run, std::int64_t last_saved) {
 LoopEnd train_loop(const TrainRun& run, models::Trainer& trainer, dist::ProcessGroup& group) {
   const bool root = group.root();
   const std::unique_ptr<SnapshotSelection> selection = root ? open_selection(run, trainer) : nullptr;
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
+  // A closed terminal or ssh session (SIGHUP) stops the run like Ctrl-C: saved, resumable.
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, on_stop_signal);
   std::ofstream csv;
   if (root) {
     csv.open(losses_path(run.dir), std::ios::app);

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <exception>
 
+#include "io/atomic_file.hpp"
+
 namespace suhmo::cli {
 
 namespace {
@@ -29,6 +31,8 @@ const Command* find_command(const char* name) {
 }
 
 int run_command(const Command& command, const char* prog, int argc, char** argv) {
+  // A Ctrl-C, kill or closed terminal must not leave half-written temporary files behind.
+  io::remove_temporary_files_on_signals();
   try {
     return command.run(argc, argv);
   } catch (const UsageError& e) {

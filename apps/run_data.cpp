@@ -102,19 +102,31 @@ RunData prepare_resumed_run_data(const RunDataRequest& r, const std::string& run
                                           : load(*r.data, "--data", r.split);
     return d;
   }
-  const std::string dir = recorded->second;
+  const std::string recorded_dir = recorded->second;
+  std::string dir = recorded_dir;
   if (r.data) {
     const std::string given = *r.data == kSyntheticData ? absolute(synth_data_path(run)) : absolute(*r.data);
-    if (given != dir)
-      throw UsageError("--data " + *r.data + " differs from the run's dataset " + dir + " (recorded in " + file +
-                       "); resume without --data, or train into another --out");
+    if (given != recorded_dir) {
+      if (!r.allow_other_data)
+        throw UsageError("--data " + *r.data + " differs from the run's dataset " + recorded_dir + " (recorded in " + file +
+                         "); resume without --data, train into another --out, or add --resume-on-other-data to continue on it");
+      dir = given;
+    }
   }
-  if (!fs::is_directory(dir)) throw std::runtime_error(file + ": the run's dataset " + dir + " no longer exists");
-  RunData d = load(dir, r.data ? "--data" : "the run's dataset", r.split);
+  if (dir != recorded_dir && *r.data == kSyntheticData) synthetic_dir(run);  // written when first asked for
+  if (dir == recorded_dir && !fs::is_directory(dir))
+    throw std::runtime_error(file + ": the run's dataset " + dir +
+                             " no longer exists; give the --data to continue on, with --resume-on-other-data");
+  RunData d = load(dir, dir != recorded_dir ? "--data, other than the run's (--resume-on-other-data)" : r.data ? "--data" : "the run's dataset",
+                   r.split);
   const auto fingerprint = c.extra.find(kRunDataFingerprintKey);
-  if (fingerprint != c.extra.end() && fingerprint->second != d.fingerprint)
-    throw std::runtime_error("the run's dataset " + dir + " has changed since " + file + " was written (fingerprint " +
-                             d.fingerprint + ", recorded " + fingerprint->second + "); train into another --out");
+  if (dir == recorded_dir && fingerprint != c.extra.end() && fingerprint->second != d.fingerprint) {
+    if (!r.allow_other_data)
+      throw std::runtime_error("the run's dataset " + dir + " has changed since " + file + " was written (fingerprint " +
+                               d.fingerprint + ", recorded " + fingerprint->second +
+                               "); train into another --out, or add --resume-on-other-data to continue on it as it is now");
+    d.origin = "the run's dataset, changed since the checkpoint (--resume-on-other-data)";
+  }
   const auto held_out = c.extra.find(kRunValidationKey);
   const std::vector<std::string> ids = held_out == c.extra.end() ? std::vector<std::string>{} : data::parse_identities(held_out->second);
   apply_split(d, data::split_validation(std::move(d.train), ids, dir));

@@ -26,6 +26,7 @@ struct RunDataRequest {
   std::string split = "train";
   std::optional<double> validation_share;  ///< --validation-share when given
   double default_share = 0.2;              ///< applied only when the data has >= 2 identities
+  bool allow_other_data = false;           ///< --resume-on-other-data: on --resume, accept data other than the run's
 };
 
 /// A new run: resolves the folder (writing the synthetic data into `run` when asked for) and
@@ -34,7 +35,9 @@ RunData prepare_new_run_data(const RunDataRequest& request, const std::string& r
 
 /// A resumed run: the folder, fingerprint and validation identities recorded in `checkpoint`.
 /// A --data naming another folder, or a folder whose content no longer matches the fingerprint,
-/// is refused; runs from before the data was recorded need --data and get share 0 unless asked.
+/// is refused unless `allow_other_data`; then the run goes on with the given (or changed) data,
+/// holding out the same validation identities, and records that data from now on. Runs from
+/// before the data was recorded need --data and get share 0 unless asked.
 RunData prepare_resumed_run_data(const RunDataRequest& request, const std::string& run, const nn::Checkpoint& checkpoint);
 
 /// Writes the records into a checkpoint's extra map.

@@ -4,6 +4,8 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cctype>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -143,9 +145,52 @@ void set_threads(int threads) {
   Eigen::setNbThreads(threads);
 }
 
+namespace {
+
+/// The flag that `value` was given to on the command line ("--frames"), or "" when not found.
+std::string flag_of_value(int argc, char** argv, const std::string& value) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string token = argv[i];
+    const std::size_t eq = token.find('=');
+    if (token.rfind("--", 0) == 0 && eq != std::string::npos && token.substr(eq + 1) == value) return token.substr(0, eq);
+    if (token == value && i > 1 && argv[i - 1][0] == '-') return argv[i - 1];
+  }
+  return "";
+}
+
+bool looks_hexadecimal(const std::string& v) {
+  std::size_t i = v.size() > 0 && (v[0] == '-' || v[0] == '+') ? 1 : 0;
+  if (v.size() < i + 3 || v[i] != '0' || (v[i + 1] != 'x' && v[i + 1] != 'X')) return false;
+  return std::all_of(v.begin() + static_cast<std::ptrdiff_t>(i + 2), v.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
+}
+
+}  // namespace
+
 cxxopts::ParseResult parse_strict(cxxopts::Options& options, int argc, char** argv) {
-  auto result = options.parse(argc, argv);
+  cxxopts::ParseResult result;
+  try {
+    result = options.parse(argc, argv);
+  } catch (const cxxopts::exceptions::incorrect_argument_type& e) {
+    // cxxopts names the value but not the flag: find the flag it was given to.
+    const std::string message = e.what();
+    for (int i = 1; i < argc; ++i) {
+      std::string value = argv[i];
+      if (const std::size_t eq = value.find('='); value.rfind("--", 0) == 0 && eq != std::string::npos) value = value.substr(eq + 1);
+      if (message.find("\u2018" + value + "\u2019") == std::string::npos && message.find("'" + value + "'") == std::string::npos) continue;
+      const std::string flag = flag_of_value(argc, argv, value);
+      if (!flag.empty()) throw UsageError(flag + ": '" + value + "' is not a valid value (see --help)");
+    }
+    throw;
+  }
   if (!result.unmatched().empty()) throw UsageError("unexpected argument '" + result.unmatched().front() + "'");
+  std::map<std::string, int> given;
+  for (const cxxopts::KeyValue& kv : result.arguments()) {
+    // A repeated flag would silently keep only its last value.
+    if (++given[kv.key()] == 2) throw UsageError("--" + kv.key() + " is given more than once");
+    // cxxopts reads 0x10 as 16; a number in any other base than ten is far more likely a typo.
+    if (looks_hexadecimal(kv.value()))
+      throw UsageError("--" + kv.key() + " '" + kv.value() + "': write numbers in decimal");
+  }
   return result;
 }
 

@@ -6,6 +6,7 @@
 //   RUNDIR/validation.csv          one row per snapshot scored on the validation split
 //   RUNDIR/best/                   the selected snapshot, a run directory (--checkpoint best)
 //   RUNDIR/synth-data/             the built-in synthetic dataset, when trained on it
+//   RUNDIR/lock                    flock'ed by the trainer writing the run; holds its pid
 #pragma once
 
 #include <cxxopts.hpp>

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 #include <stdexcept>
@@ -71,6 +72,14 @@ std::vector<Track> load_from_manifest(const std::string& dir, const std::string&
   for (const ManifestRow& row : manifest.rows) {
     splits.insert(row.split);
     if (!is_all_split(split) && row.split != split) continue;
+    // Every model step is one frame at kFps: a track at another rate would train (and be
+    // scored) as if it were at kFps, its motion sped up or slowed down without a sign.
+    if (std::abs(row.fps - kFps) > 1e-9) {
+      char fps[32];
+      std::snprintf(fps, sizeof fps, "%g", row.fps);
+      throw std::runtime_error("manifest '" + manifest.path + "' line " + std::to_string(row.line) + ": '" + row.file + "' is at " +
+                               fps + " fps; suhmo works at 25 fps only (resample the track to 25 fps first)");
+    }
     Track meta;
     meta.file = row.file;
     meta.identity = row.identity;

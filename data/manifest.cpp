@@ -18,6 +18,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// A field as quoted in a message: long ones (a corrupt or binary file) shortened, so an
+/// error stays one readable line.
+std::string excerpt(const std::string& field) {
+  constexpr std::size_t kMax = 80;
+  std::string out;
+  for (char c : field.substr(0, kMax)) out += static_cast<unsigned char>(c) < 0x20 ? '?' : c;
+  if (field.size() > kMax) out += "... (" + std::to_string(field.size()) + " bytes)";
+  return out;
+}
+
 [[noreturn]] void fail(const std::string& name, std::size_t line, const std::string& problem) {
   throw std::runtime_error("manifest '" + name + "' line " + std::to_string(line) + ": " + problem);
 }
@@ -28,8 +38,8 @@ double parse_positive(const std::string& text, const std::string& column, const 
   const char* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, v);
   if (text.empty() || ec != std::errc() || ptr != end || !std::isfinite(v))
-    fail(name, line, "column '" + column + "': '" + text + "' is not a number");
-  if (v <= 0) fail(name, line, "column '" + column + "' must be positive, got " + text);
+    fail(name, line, "column '" + excerpt(column) + "': '" + excerpt(text) + "' is not a number");
+  if (v <= 0) fail(name, line, "column '" + excerpt(column) + "' must be positive, got " + excerpt(text));
   return v;
 }
 
@@ -70,7 +80,7 @@ ManifestRow make_row(const std::vector<std::string>& header, const std::vector<s
 void check_header(const std::vector<std::string>& header, const std::string& name) {
   std::set<std::string> seen;
   for (const std::string& col : header)
-    if (!seen.insert(col).second) fail(name, 1, "duplicate column '" + col + "'");
+    if (!seen.insert(col).second) fail(name, 1, "duplicate column '" + excerpt(col) + "'");
   if (!seen.count("file")) fail(name, 1, "header lacks the required column 'file'");
 }
 
@@ -139,7 +149,9 @@ std::vector<std::vector<std::string>> parse_csv(const std::string& text, const s
 Manifest read_manifest(const std::string& path, bool check_files) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot open manifest '" + path + "'");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Spreadsheet programs save CSV with a UTF-8 byte-order mark; it is not part of the first column's name.
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);
 
   std::vector<std::size_t> lines;
   const auto records = parse_csv(text, path, &lines);
@@ -153,9 +165,12 @@ Manifest read_manifest(const std::string& path, bool check_files) {
   for (std::size_t r = 1; r < records.size(); ++r) {
     ManifestRow row = make_row(header, records[r], path, lines[r]);
     if (!files.insert(fs::path(row.file).lexically_normal().string()).second)
-      fail(path, row.line, "file '" + row.file + "' is listed twice");
-    if (check_files && !fs::is_regular_file(dir / row.file))
-      fail(path, row.line, "listed file '" + (dir / row.file).string() + "' does not exist");
+      fail(path, row.line, "file '" + excerpt(row.file) + "' is listed twice");
+    if (check_files && !fs::is_regular_file(dir / row.file)) {
+      std::error_code ec;
+      fail(path, row.line, "listed file '" + excerpt((dir / row.file).string()) + "' " +
+                               (fs::exists(dir / row.file, ec) ? "is not a regular file" : "does not exist"));
+    }
     m.rows.push_back(std::move(row));
   }
   return m;

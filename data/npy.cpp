@@ -4,12 +4,14 @@
 // spaces and ended by '\n', then the raw array bytes.
 #include "data/npy.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <fstream>
 #include <iterator>
 
 #include "io/atomic_file.hpp"
+#include "io/paths.hpp"
 
 namespace suhmo::data {
 
@@ -180,14 +182,11 @@ std::vector<double> convert(const std::uint8_t* p, std::uint64_t n) {
   return out;
 }
 
-template <typename T>
-std::string encode(const std::vector<std::size_t>& shape, const T* data, const char* descr) {
+std::string encode_header(const std::vector<std::size_t>& shape, const char* descr) {
   std::string dict = std::string("{'descr': '") + descr + "', 'fortran_order': False, 'shape': (";
-  std::uint64_t n = 1;
   for (std::size_t d : shape) {
     dict += std::to_string(d) + ",";
     if (shape.size() > 1) dict += " ";
-    n *= d;
   }
   if (shape.size() > 1) dict.resize(dict.size() - 2);  // "(a, b)" rather than "(a, b, )"
   dict += "), }";
@@ -204,13 +203,32 @@ std::string encode(const std::vector<std::size_t>& shape, const T* data, const c
   const std::size_t len = dict.size();
   for (int i = 0; i < (v1 ? 2 : 4); ++i) out += static_cast<char>((len >> (8 * i)) & 0xff);
   out += dict;
+  return out;
+}
+
+template <typename T>
+std::string encode(const std::vector<std::size_t>& shape, const T* data, const char* descr) {
+  std::string out = encode_header(shape, descr);
+  std::uint64_t n = 1;
+  for (std::size_t d : shape) n *= d;
   out.append(reinterpret_cast<const char*>(data), n * sizeof(T));
   return out;
 }
 
 }  // namespace
 
-NpyArray parse_npy(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
+namespace {
+
+/// What the header says: where the data starts and how many bytes it must have.
+struct NpyLayout {
+  std::vector<std::size_t> shape;
+  std::size_t element_size = 0;
+  std::uint64_t count = 0, data_offset = 0;
+};
+
+/// Parses the header from the first `size` bytes (at least the whole header), checking the
+/// magic, version, dict, dtype and shape without needing the data.
+NpyLayout parse_layout(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
   if (size < kMagicSize + 2 || std::memcmp(bytes, kMagic, kMagicSize) != 0)
     fail(name, "bad magic (not a .npy file)");
   const int major = bytes[kMagicSize], minor = bytes[kMagicSize + 1];
@@ -226,29 +244,78 @@ NpyArray parse_npy(const std::uint8_t* bytes, std::size_t size, const std::strin
   if (text.empty() || text.back() != '\n') fail(name, "malformed header: does not end with a newline");
 
   const Header h = HeaderParser(text, name).parse();
-  const std::size_t esize = element_size(h.descr, name);
+  NpyLayout l;
+  l.element_size = element_size(h.descr, name);
   if (h.fortran_order) fail(name, "fortran_order True is not supported (C order only)");
-  const std::uint64_t n = element_count(h.shape, name);
+  l.count = element_count(h.shape, name);
+  l.shape = h.shape;
+  l.data_offset = prefix + header_len;
+  return l;
+}
 
-  const std::uint64_t available = size - prefix - header_len;
-  const std::uint64_t needed = n * esize;
+void check_data_size(const NpyLayout& l, std::uint64_t total, const std::string& name) {
+  const std::uint64_t available = total - l.data_offset;
+  const std::uint64_t needed = l.count * l.element_size;
   if (available < needed)
     fail(name, "truncated data: the shape needs " + std::to_string(needed) + " bytes but only " +
                    std::to_string(available) + " follow the header");
   if (available > needed)
     fail(name, "trailing garbage: " + std::to_string(available - needed) + " bytes after the array data");
-
-  const std::uint8_t* data = bytes + prefix + header_len;
-  return {h.shape, esize == 4 ? convert<float>(data, n) : convert<double>(data, n)};
 }
 
+NpyArray convert_data(const NpyLayout& l, const std::uint8_t* data) {
+  return {l.shape, l.element_size == 4 ? convert<float>(data, l.count) : convert<double>(data, l.count)};
+}
+
+/// Headers numpy writes are a few hundred bytes; a longer one is read only as far as declared.
+constexpr std::size_t kHeaderProbe = 4096;
+
+}  // namespace
+
+NpyArray parse_npy(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
+  const NpyLayout l = parse_layout(bytes, size, name);
+  check_data_size(l, size, name);
+  return convert_data(l, bytes + l.data_offset);
+}
+
+// The header is read and checked before the body: a large file that is not a .npy, or whose
+// size does not match its header, is refused after a few kilobytes instead of after reading it.
 NpyArray read_npy(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  try {
+    io::require_input_file(path, ".npy file");
+  } catch (const std::runtime_error& e) {
+    throw NpyError(e.what());
+  }
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw NpyError("cannot open .npy file '" + path + "'");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw NpyError("cannot read .npy file '" + path + "'");
-  return parse_npy(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), path);
+  const std::uint64_t size = static_cast<std::uint64_t>(in.tellg());
+  in.seekg(0);
+  std::string head(static_cast<std::size_t>(std::min<std::uint64_t>(size, kHeaderProbe)), '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  if (!in) throw NpyError("cannot read .npy file '" + path + "'");
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(head.data());
+  // A header longer than the probe: read exactly as much as its length field declares.
+  if (head.size() >= kMagicSize + 10 && std::memcmp(bytes, kMagic, kMagicSize) == 0) {
+    const int len_bytes = bytes[kMagicSize] == 1 ? 2 : 4;
+    const std::uint64_t declared = kMagicSize + 2 + len_bytes + read_le(bytes + kMagicSize + 2, len_bytes);
+    if (declared > head.size() && declared <= size) {
+      const std::size_t have = head.size();
+      head.resize(static_cast<std::size_t>(declared));
+      in.read(head.data() + have, static_cast<std::streamsize>(declared - have));
+      if (!in) throw NpyError("cannot read .npy file '" + path + "'");
+      bytes = reinterpret_cast<const std::uint8_t*>(head.data());
+    }
+  }
+  const NpyLayout l = parse_layout(bytes, head.size(), path);
+  check_data_size(l, size, path);
+  std::string body(static_cast<std::size_t>(l.count * l.element_size), '\0');
+  in.seekg(static_cast<std::streamoff>(l.data_offset));
+  in.read(body.data(), static_cast<std::streamsize>(body.size()));
+  if (!in) throw NpyError("cannot read .npy file '" + path + "'");
+  return convert_data(l, reinterpret_cast<const std::uint8_t*>(body.data()));
 }
+
+std::string encode_npy_header_f32(const std::vector<std::size_t>& shape) { return encode_header(shape, "<f4"); }
 
 std::string encode_npy(const std::vector<std::size_t>& shape, const float* data) { return encode(shape, data, "<f4"); }
 std::string encode_npy(const std::vector<std::size_t>& shape, const double* data) { return encode(shape, data, "<f8"); }

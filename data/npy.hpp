@@ -38,6 +38,10 @@ NpyArray read_npy(const std::string& path);
 std::string encode_npy(const std::vector<std::size_t>& shape, const float* data);
 std::string encode_npy(const std::vector<std::size_t>& shape, const double* data);
 
+/// The header alone (magic to padding) of the file encode_npy writes for `shape` and float32
+/// data, for writers that stream the data after it; its size is a multiple of 64.
+std::string encode_npy_header_f32(const std::vector<std::size_t>& shape);
+
 /// Writes a .npy file atomically (see io/atomic_file.hpp); throws std::runtime_error naming `path`.
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const float* data);
 void write_npy(const std::string& path, const std::vector<std::size_t>& shape, const double* data);

@@ -224,13 +224,22 @@ void GifWriter::add_frame(const Image& frame) {
 }
 
 void GifWriter::close() {
+  finish();
+  commit();
+}
+
+void GifWriter::commit() {
+  if (!impl_ || impl_->gif != nullptr) throw std::logic_error("GifWriter: commit() before finish()");
+  impl_->file.commit();
+}
+
+void GifWriter::finish() {
   if (!impl_ || impl_->gif == nullptr) throw std::logic_error("GifWriter: already closed");
   if (frames_ == 0) throw std::runtime_error("cannot write GIF " + impl_->file.path() + ": no frames");
   int err = 0;
   const int rc = EGifCloseFile(impl_->gif, &err);
   impl_->gif = nullptr;  // EGifCloseFile frees it even on error
   if (rc == GIF_ERROR) impl_->fail("closing", err);
-  impl_->file.commit();
 }
 
 #else  // !SUHMO_HAVE_GIFLIB
@@ -244,6 +253,8 @@ GifWriter::GifWriter(const std::string& path, int, int, int delay_cs, bool, GifC
 GifWriter::~GifWriter() = default;
 void GifWriter::add_frame(const Image&) { throw std::logic_error("GifWriter: built without giflib"); }
 void GifWriter::close() { throw std::logic_error("GifWriter: built without giflib"); }
+void GifWriter::finish() { throw std::logic_error("GifWriter: built without giflib"); }
+void GifWriter::commit() { throw std::logic_error("GifWriter: built without giflib"); }
 
 #endif
 

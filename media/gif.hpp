@@ -60,8 +60,13 @@ class GifWriter {
 
   /// Appends a frame; it must have the size given to the constructor.
   void add_frame(const Image& frame);
-  /// Finishes the file and moves it to its final name.
+  /// Finishes the file and moves it to its final name: finish() then commit().
   void close();
+  /// Finishes the encoding under the temporary name; the final name is not touched yet, so a
+  /// command with several outputs can complete all of them before committing any.
+  void finish();
+  /// Moves the finished file to its final name.
+  void commit();
   int frames() const { return frames_; }
   /// The palette in use (decided by the first frame): true = adaptive (photograph).
   bool adaptive() const { return adaptive_; }

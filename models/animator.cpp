@@ -27,7 +27,11 @@ LoadedGenerator load_generator(const std::string& path) {
   const bool has_average = std::any_of(c.stores.begin(), c.stores.end(),
                                        [](const nn::StoreSnapshot& s) { return s.name == kAveragedGeneratorStore; });
   g.averaged = has_average;
-  nn::restore_store(c.store(has_average ? kAveragedGeneratorStore : "generator"), g.generator->params());
+  try {
+    nn::restore_store(c.store(has_average ? kAveragedGeneratorStore : "generator"), g.generator->params());
+  } catch (const nn::CheckpointError& e) {
+    throw nn::CheckpointError(file + ": " + e.what());  // a shape that does not fit its own config
+  }
   return g;
 }
 

@@ -146,11 +146,11 @@ TEST_CASE("write_file_atomic: a failed write (full disk) keeps the old file and 
   CHECK(temp_debris(dir).empty());
 }
 
-TEST_CASE("write_file_atomic: renaming onto a folder fails and removes the temporary", "[io]") {
+TEST_CASE("write_file_atomic: a folder at the path is refused before anything is written", "[io]") {
   const fs::path dir = temp_dir("io_onto_dir");
   const fs::path target = dir / "a_folder";
   fs::create_directories(target / "child");
-  CHECK_THROWS_WITH(write_file_atomic(target.string(), "x"), Contains(target.string()) && Contains("rename"));
+  CHECK_THROWS_WITH(write_file_atomic(target.string(), "x"), Contains(target.string()) && Contains("a folder"));
   CHECK(fs::is_directory(target / "child"));
   CHECK(temp_debris(dir).empty());
 }

@@ -37,8 +37,18 @@ void expect_error(const std::vector<std::string>& args, int code, const std::vec
   CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);  // one line
 }
 
+/// `args` with the flags of `extra` (flag, value pairs) set: a flag already there gets the new
+/// value (a repeated flag is an error), others are appended.
 std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& extra) {
-  args.insert(args.end(), extra.begin(), extra.end());
+  for (std::size_t i = 0; i + 1 < extra.size(); i += 2) {
+    const auto it = std::find(args.begin(), args.end(), extra[i]);
+    if (it != args.end() && it + 1 != args.end()) {
+      *(it + 1) = extra[i + 1];
+    } else {
+      args.push_back(extra[i]);
+      args.push_back(extra[i + 1]);
+    }
+  }
   return args;
 }
 
@@ -130,6 +140,17 @@ TEST_CASE("data: the run records its dataset; --resume continues on it and refus
   REQUIRE(tracks.size() >= 2);
   fs::copy_file(tracks[0], tracks[1], fs::copy_options::overwrite_existing);
   expect_error({"train", "--resume", "--out", run2.string(), "--iters", "2"}, 1, {other.string(), "has changed"});
+
+  // Asked for explicitly, both go on, and the run records the data it now trains on.
+  r = exec_ok({"train", "--resume", "--resume-on-other-data", "--out", run2.string(), "--iters", "2", "--threads", "1"});
+  CHECK(contains(r.out, "changed since the checkpoint"));
+  exec_ok({"train", "--resume", "--out", run2.string(), "--iters", "3", "--threads", "1"});  // the new fingerprint is recorded
+  r = exec_ok({"train", "--resume", "--resume-on-other-data", "--data", other.string(), "--out", run.string(), "--iters", "5",
+               "--threads", "1"});
+  CHECK(contains(r.out, "data " + other.string()));
+  r = exec_ok({"train", "--resume", "--out", run.string(), "--iters", "6", "--threads", "1"});
+  CHECK(contains(r.out, "data " + other.string()));
+  expect_error({"train", "--resume-on-other-data", "--out", (dir / "run3").string(), "--iters", "1"}, 2, {"--resume-on-other-data needs --resume"});
 }
 
 TEST_CASE("validation split: bad shares and data without identities are refused before any output", "[reliability][data]") {
