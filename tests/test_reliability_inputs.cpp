@@ -144,16 +144,26 @@ TEST_CASE("bad manifests: clear message naming the manifest and line, exit 1", "
       {"duplicate", "file,split\na.npy,train\n./a.npy,train\n", {"line 3", "listed twice"}},
       {"quote", "file,split\n\"a.npy,train\n", {"unterminated quoted field"}},
       {"empty", "", {"empty manifest"}},
+      {"fps_30", "file,fps,split\na.npy,25,train\nb.npy,30,train\n", {"line 3", "'b.npy' is at 30 fps", "25 fps only"}},
+      {"long_field", nullptr, {"line 2", "... (5000000 bytes)"}},
+      {"listed_folder", "file,split\na.npy,train\nsub,train\n", {"line 3", "is not a regular file"}},
   };
   for (const Case& c : cases) {
     DYNAMIC_SECTION(c.name) {
-      spit(data / "manifest.csv", c.csv);
+      spit(data / "manifest.csv", c.csv ? std::string(c.csv) : "file,fps,split\na.npy," + std::string(5000000, '9') + "x,train\n");
+      fs::create_directories(data / "sub");
       std::vector<std::string> needles = c.needles;
       needles.push_back((data / "manifest.csv").string());
       std::vector<std::string> args = train_args(dir / ("run_" + std::string(c.name)), 2);
       args[2] = data.string();  // --data
       expect_failure(args, 1, needles);
     }
+  }
+  SECTION("a manifest saved with a UTF-8 byte-order mark reads as without it") {
+    spit(data / "manifest.csv", "\xEF\xBB\xBF" "file,split\na.npy,train\nb.npy,train\n");
+    std::vector<std::string> args = train_args(dir / "run_bom", 1);
+    args[2] = data.string();
+    exec_ok(args);
   }
   SECTION("a missing data folder") {
     std::vector<std::string> args = train_args(dir / "run_missing", 2);
@@ -224,11 +234,7 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   spit(ref, good_pose_npy());
   const std::string out = (dir / "out.npy").string();
   const fs::path run = dir / "run";
-  auto train = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = train_args(run, 2);
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto train = [&](std::vector<std::string> extra) { return with_flags(train_args(run, 2), extra); };
   auto generate = [&](std::vector<std::string> extra) {
     std::vector<std::string> a{"generate", "--model", model, "--reference", ref, "--out", out};
     a.insert(a.end(), extra.begin(), extra.end());
@@ -267,6 +273,12 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   expect_failure({"render", "--input", ref, "--out", (dir / "r.png").string(), "--size", "2"}, 2, {"--size"});
   expect_failure({"render", "--input", ref, "--out", (dir / "r.png").string(), "--frames", "3:1"}, 2, {"--frames"});
   expect_failure({"render", "--input", ref, "--out", (dir / "r.bmp").string()}, 2, {"unknown extension"});
+  // cxxopts' own errors name the flag; a repeated flag or a hexadecimal number is not taken silently.
+  expect_failure(generate({"--frames", "abc"}), 2, {"--frames: 'abc' is not a valid value"});
+  expect_failure(generate({"--frames", "0x10"}), 2, {"--frames '0x10': write numbers in decimal"});
+  expect_failure(generate({"--frames", "5", "--frames", "6"}), 2, {"--frames is given more than once"});
+  expect_failure({"synth", "--out", (dir / "s").string(), "--test-clips", "-1"}, 2, {"--test-clips must be in"});
+  expect_failure({"bench", "--threads", "10000"}, 2, {"--threads must be in [1, 256]"});
   CHECK(!fs::exists(out));
 }
 

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -173,6 +174,22 @@ inline std::vector<std::string> train_args(const fs::path& run, long long iters,
 inline std::vector<std::string> resume_args(const fs::path& run, long long iters, long long every = 1) {
   return {"train", "--resume", "--data", tiny_data(), "--out", run.string(), "--iters", std::to_string(iters),
           "--threads", "1", "--checkpoint-every", std::to_string(every), "--quiet"};
+}
+
+/// `args` with `extra` applied: a "--flag value" pair whose flag is already in `args` replaces
+/// its value (the CLI refuses a repeated flag); anything else is appended.
+inline std::vector<std::string> with_flags(std::vector<std::string> args, const std::vector<std::string>& extra) {
+  for (std::size_t i = 0; i < extra.size(); ++i) {
+    const bool pair = extra[i].rfind("--", 0) == 0 && i + 1 < extra.size() && extra[i + 1].rfind("--", 0) != 0;
+    const auto it = std::find(args.begin(), args.end(), extra[i]);
+    if (pair && it != args.end() && it + 1 != args.end()) {
+      *(it + 1) = extra[++i];
+      continue;
+    }
+    args.push_back(extra[i]);
+    if (pair) args.push_back(extra[++i]);
+  }
+  return args;
 }
 
 /// Lines of losses.csv with the last (`seconds`) column cut off.
