@@ -182,7 +182,7 @@ TEST_CASE("memory: generate and train refuse what cannot fit, with the bytes nee
   // and one larger than the disk is refused by its size.
   Result r = exec_suhmo(generate_args(ref, out, 1000000, 4096));
   CHECK(r.code == 1);
-  CHECK(contains(r.err, "--out " + out + " would be 2.23 TB (2228228"));
+  CHECK(contains(r.err, "--out " + out + " would be 2.23 TB (" + std::to_string(4096ULL * 1000001 * 136 * 4 + 128) + " bytes)"));
   CHECK(contains(r.err, "free on its file system"));
   CHECK_FALSE(fs::exists(out));
 

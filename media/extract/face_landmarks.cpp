@@ -11,6 +11,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "io/atomic_file.hpp"
+
 namespace suhmo::media {
 
 namespace fs = std::filesystem;
@@ -36,14 +38,14 @@ std::string decompress_into_cache(const std::string& bz2) {
   std::error_code ec;
   if (fs::is_regular_file(target, ec)) return target.string();
   fs::create_directories(dir, ec);
-  const std::string tmp = target.string() + ".tmp";
-  const std::string cmd = "bzip2 -dc '" + bz2 + "' > '" + tmp + "'";
-  if (std::system(cmd.c_str()) != 0 || !fs::is_regular_file(tmp, ec)) {
-    fs::remove(tmp, ec);
+  // bzip2 writes into the AtomicFile's unique temporary file: two first runs at once each
+  // decompress into their own and the second rename replaces the first with identical bytes.
+  io::AtomicFile file(target.string());
+  const std::string cmd = "bzip2 -dc '" + bz2 + "' > '" + file.temp_path() + "'";
+  if (std::system(cmd.c_str()) != 0)
     throw std::runtime_error("cannot decompress the dlib model " + bz2 + " into " + dir.string() +
                              " (is bzip2 installed?); decompress it by hand and pass --model");
-  }
-  fs::rename(tmp, target);
+  file.commit();
   return target.string();
 }
 }  // namespace
