@@ -106,6 +106,8 @@ int run_eval(int argc, char** argv) {
   const bool from_model = a.count("model") > 0, from_file = a.count("generated") > 0;
   if (from_model == from_file) throw UsageError("give exactly one of --model RUNDIR or --generated FILE.npy");
   if (a.count("checkpoint") && !from_model) throw UsageError("--checkpoint selects a checkpoint of --model; it does not apply to --generated");
+  if (a.count("samples") && !from_model)
+    throw UsageError("--samples is the number of sequences --model generates; --generated is scored on the sequences it holds");
   std::string data_dir, data_origin = "--data";
   if (a.count("data")) {
     data_dir = a["data"].as<std::string>();

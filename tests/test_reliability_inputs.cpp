@@ -279,6 +279,7 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   expect_failure(generate({"--frames", "5", "--frames", "6"}), 2, {"--frames is given more than once"});
   expect_failure({"synth", "--out", (dir / "s").string(), "--test-clips", "-1"}, 2, {"--test-clips must be in"});
   expect_failure({"bench", "--threads", "10000"}, 2, {"--threads must be in [1, 256]"});
+  expect_failure({"eval", "--generated", ref, "--samples", "7"}, 2, {"--samples is the number of sequences --model generates"});
   CHECK(!fs::exists(out));
 }
 
