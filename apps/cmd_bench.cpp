@@ -468,7 +468,7 @@ int run_bench(int argc, char** argv) {
        cxxopts::value<bool>()->default_value("false"))
       ("quiet", "no human-readable line", cxxopts::value<bool>()->default_value("false"))
       ("h,help", "this help");
-  auto a = parse_strict(opts, argc, argv);
+  auto a = opts.parse(argc, argv);
   if (a.count("help")) {
     std::printf("%s\n", opts.help().c_str());
     return 0;
