@@ -50,7 +50,7 @@ std::vector<std::string> temp_files(const fs::path& dir) {
   return found;
 }
 
-bool is_fifo(const fs::path& p) {
+bool still_a_fifo(const fs::path& p) {
   struct stat st{};
   return ::lstat(p.c_str(), &st) == 0 && S_ISFIFO(st.st_mode);
 }
@@ -71,7 +71,7 @@ TEST_CASE("outputs: a FIFO, a folder or a link to a FIFO at the path is refused 
     CHECK(contains(r.err, "--out " + out.string()));
     CHECK(contains(r.err, "not a regular file"));
   }
-  CHECK(is_fifo(fifo));
+  CHECK(still_a_fifo(fifo));
   CHECK(fs::is_directory(folder));
   CHECK(fs::is_symlink(link));
   // eval --json and render --out go through the same checks.
@@ -79,13 +79,13 @@ TEST_CASE("outputs: a FIFO, a folder or a link to a FIFO at the path is refused 
   CHECK(e.code == 1);
   CHECK(contains(e.err, "--json " + link.string()));
   CHECK(fs::is_symlink(link));
-  CHECK(is_fifo(fifo));
+  CHECK(still_a_fifo(fifo));
   const fs::path png_fifo = dir / "pipe.png";
   REQUIRE(::mkfifo(png_fifo.c_str(), 0644) == 0);
   const Result r = exec_suhmo({"render", "--input", ref, "--out", png_fifo.string()});
   CHECK(r.code == 1);
   CHECK(contains(r.err, "--out " + png_fifo.string()));
-  CHECK(is_fifo(png_fifo));
+  CHECK(still_a_fifo(png_fifo));
   CHECK(temp_files(dir).empty());
 }
 
