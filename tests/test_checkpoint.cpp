@@ -318,10 +318,12 @@ TEST_CASE("a failed save leaves the previous checkpoint intact", "[checkpoint]")
     REQUIRE_THROWS_WITH(save_checkpoint(dir + "/no/such/dir/x.ckpt", ck),
                         Catch::Contains(dir + "/no/such/dir/x.ckpt") && Catch::Contains("No such file"));
   }
-  SECTION("target is a directory: rename fails, the tmp file is removed") {
+  SECTION("target is a directory: refused before writing, the directory stays, no tmp file") {
     const std::string target = dir + "/a_directory";
     fs::create_directories(target + "/child");
-    REQUIRE_THROWS_WITH(save_checkpoint(target, ck), Catch::Contains("cannot rename"));
+    REQUIRE_THROWS_WITH(save_checkpoint(target, ck),
+                        Catch::Contains(target) && Catch::Contains("not a regular file"));
+    REQUIRE(fs::is_directory(target + "/child"));
     REQUIRE(no_temp_files(dir));
   }
   SECTION("overwriting succeeds and replaces the content") {

@@ -110,7 +110,7 @@ TEST_CASE("bad .npy references: clear message naming the file, exit 1", "[reliab
   }
   SECTION("missing file") {
     expect_failure({"generate", "--model", model, "--reference", (dir / "nope.npy").string(), "--out", out}, 1,
-                   {"nope.npy", "cannot open"});
+                   {"nope.npy", "no such file"});
   }
   SECTION("the good file works") {
     const std::string path = (dir / "good.npy").string();
@@ -145,7 +145,7 @@ TEST_CASE("bad manifests: clear message naming the manifest and line, exit 1", "
       {"quote", "file,split\n\"a.npy,train\n", {"unterminated quoted field"}},
       {"empty", "", {"empty manifest"}},
       {"fps_30", "file,fps,split\na.npy,25,train\nb.npy,30,train\n", {"line 3", "'b.npy' is at 30 fps", "25 fps only"}},
-      {"long_field", nullptr, {"line 2", "... (5000000 bytes)"}},
+      {"long_field", nullptr, {"line 2", "... (5000001 bytes)"}},
       {"listed_folder", "file,split\na.npy,train\nsub,train\n", {"line 3", "is not a regular file"}},
   };
   for (const Case& c : cases) {
