@@ -194,7 +194,7 @@ TEST_CASE("memory: generate and train refuse what cannot fit, with the bytes nee
     return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(err));
   };
   auto [code, err] = shell("generate --model " + tiny_model().string() + " --reference " + ref + " --out " + out +
-                           " --frames 100000 --samples 4096 --gif " + (dir / "x.gif").string() + " --threads 1");
+                           " --frames 100000 --samples 4096 --video " + (dir / "x.mp4").string() + " --threads 1");
   INFO(err);
   CHECK(code == 1);
   CHECK(contains(err, "needs about"));

@@ -12,7 +12,8 @@ trap 'rm -rf "$work"' EXIT
 mpi=("$mpirun" --allow-run-as-root --oversubscribe)
 # Learning rates below the cpu preset's, so that float32 summation differences between 2 ranks and 1
 # process are not amplified by the GAN into the size of a real bug within 18 iterations.
-small=(--data synthetic --hidden 16 --embed 16 --embed-d 8 --pred-len 8 --batch 8 --lr-g 1e-4 --lr-d 5e-5 --keep-every 0 --threads 1 --quiet)
+unbatched=(--data synthetic --hidden 16 --embed 16 --embed-d 8 --pred-len 8 --lr-g 1e-4 --lr-d 5e-5 --keep-every 0 --threads 1 --quiet)
+small=("${unbatched[@]}" --batch 8)
 fail() { echo "train_ranks: FAIL: $*" >&2; exit 1; }
 rows() { echo $(($(wc -l < "$1/losses.csv") - 1)); }
 
@@ -37,7 +38,7 @@ paste -d, "$work/run/losses.csv" "$work/alone/losses.csv" | awk -F, 'NR > 1 {
   fail "2 ranks and 1 process differ by more than 1e-2"
 
 # A batch that does not share out into pairs: refused before anything is written.
-if "${mpi[@]}" -np 2 "$suhmo" train --out "$work/odd" "${small[@]}" --batch 6 --iters 2 > "$work/log4" 2>&1; then fail "batch 6 on 2 ranks accepted"; fi
+if "${mpi[@]}" -np 2 "$suhmo" train --out "$work/odd" "${unbatched[@]}" --batch 6 --iters 2 > "$work/log4" 2>&1; then fail "batch 6 on 2 ranks accepted"; fi
 grep -q -- "--batch: batch 6 must be divisible by 2 x 2" "$work/log4" || { cat "$work/log4"; fail "no --batch message"; }
 [ ! -e "$work/odd/checkpoint.bin" ] || fail "a refused run left a checkpoint"
 
