@@ -199,7 +199,7 @@ Trainer::RealBatch Trainer::draw_batch() {
 
 Var Trainer::initial_velocity(const RealBatch& real) const {
   if (!train_.start_at_rest) return ad::sub(real.positions[2], real.positions[1]);
-  MatMap zero = ad::tape().new_value(train_.batch, kFrameDim);
+  MatMap zero = ad::tape().new_value(real.positions[2].rows(), kFrameDim);  // this process's share of the batch
   zero.setZero();
   return ad::tape().constant(zero);
 }
