@@ -8,6 +8,9 @@ configuration), COMMIT, MACHINE and DATA (quoted in the report).
 import json, math, os, glob, datetime
 
 runs = os.environ["RUNS"]
+# The data folder as the repository names it (no machine-specific absolute path in the report).
+_repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+data_shown = os.path.relpath(os.environ["DATA"], _repo) if os.path.abspath(os.environ["DATA"]).startswith(_repo + os.sep) else os.environ["DATA"]
 settings = dict(l.strip().split("=", 1) for l in open(os.path.join(runs, "settings.txt")) if "=" in l)
 quick = settings.get("quick") == "1"
 configs = [l.split("|") for l in os.environ["CONFIG_TABLE"].splitlines() if l.strip()]
@@ -89,7 +92,7 @@ P("**The metrics are landmark-space analogues, not the paper's metrics.** FLD (F
 P("")
 P("## Setup")
 P("")
-P(f"- Data: `{os.environ['DATA']}` (real 68-point landmark tracks; train split for training and for fitting the metric "
+P(f"- Data: `{data_shown}` (real 68-point landmark tracks; train split for training and for fitting the metric "
   "PCA bases, test split, unseen identities, for scoring). One dataset: the paper's CONFER and VoxCeleb2 columns are "
   "replaced by this one.")
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "

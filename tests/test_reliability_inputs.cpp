@@ -17,16 +17,6 @@ using namespace reliability;
 
 namespace {
 
-/// A trained (1 iteration) tiny model, made once.
-const fs::path& tiny_model() {
-  static const fs::path run = [] {
-    const fs::path r = temp_dir("model") / "run";
-    exec_ok(train_args(r, 1));
-    return r;
-  }();
-  return run;
-}
-
 /// A header + payload .npy with an arbitrary header dict (encode_npy only writes good ones).
 std::string npy_with_header(const std::string& dict, const std::string& payload) {
   std::string h = dict;

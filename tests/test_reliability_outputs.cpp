@@ -14,23 +14,6 @@ using namespace reliability;
 
 namespace {
 
-const fs::path& tiny_model() {
-  static const fs::path run = [] {
-    const fs::path r = temp_dir("out_model") / "run";
-    exec_ok(train_args(r, 1));
-    return r;
-  }();
-  return run;
-}
-
-std::string pose_npy(const fs::path& dir) {
-  const std::string path = (dir / "pose.npy").string();
-  std::vector<float> pose(136);
-  for (int i = 0; i < 136; ++i) pose[i] = 100.0f + static_cast<float>((i * 37) % 50);
-  data::write_npy(path, {68, 2}, pose.data());
-  return path;
-}
-
 /// Files in `dir` whose name starts with `stem` other than `stem` itself (temporaries).
 std::vector<std::string> leftovers(const fs::path& dir, const std::string& stem) {
   std::vector<std::string> v;

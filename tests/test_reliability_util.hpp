@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "data/npy.hpp"
 #include "tests/temp_dir.hpp"
 
 namespace reliability {
@@ -169,6 +170,25 @@ inline std::vector<std::string> train_args(const fs::path& run, long long iters,
   return {"train", "--data", tiny_data(), "--out", run.string(), "--hidden", "16", "--batch", "4",
           "--pred-len", "8", "--iters", std::to_string(iters), "--threads", "1", "--seed", "3",
           "--checkpoint-every", std::to_string(every), "--quiet"};
+}
+
+/// A one-iteration run on tiny_data(), trained once per test binary (the model the output tests use).
+inline const fs::path& tiny_model() {
+  static const fs::path run = [] {
+    const fs::path r = temp_dir("tiny_model") / "run";
+    exec_ok(train_args(r, 1));
+    return r;
+  }();
+  return run;
+}
+
+/// A reference pose (68 points) written as .npy into `dir`.
+inline std::string pose_npy(const fs::path& dir) {
+  const std::string path = (dir / "pose.npy").string();
+  std::vector<float> pose(136);
+  for (int i = 0; i < 136; ++i) pose[i] = 100.0f + static_cast<float>((i * 37) % 50);
+  suhmo::data::write_npy(path, {68, 2}, pose.data());
+  return path;
 }
 
 inline std::vector<std::string> resume_args(const fs::path& run, long long iters, long long every = 1) {
