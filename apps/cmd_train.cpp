@@ -88,7 +88,7 @@ const std::vector<Preset>& presets() {
        {{"hidden", "64"}, {"embed", "64"}, {"embed_d", "32"}, {"d_variant", "rnn"}, {"anchor_input", "1"},
         {"output_space", "pose_expression"}, {"expression_modes", "8"}, {"expression_bound", "1"}, {"scaled_steps", "1"}, {"velocity_modes", "24"},
         {"mean_reversion", "0.05"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
-        {"lambda_speed", "3"}, {"keep_every", "500"}}},
+        {"lambda_speed", "3"}, {"lambda_offset", "1"}, {"keep_every", "500"}}},
       {"paper",
        "the paper's setting (section 4.1)",
        {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},
@@ -100,7 +100,7 @@ const std::vector<Preset>& presets() {
 /// A preset's values that describe the full model, not a baseline: when the baseline is asked for
 /// on the command line, these go back to their defaults unless they are given too. The delta
 /// baseline predicts offsets, so velocity modes, mean reversion and the pose + expression space do
-/// not apply to it; the L2-only baseline is the L2 term alone, without moment matching; the
+/// not apply to it; the L2-only baseline is the L2 term alone, without moment matching or the offset term; the
 /// paper's landmark output (--output-space landmarks) has no pose + expression settings.
 struct BaselineReset {
   const char* key;
@@ -108,10 +108,13 @@ struct BaselineReset {
   std::vector<const char*> resets;
 };
 const std::vector<BaselineReset> kBaselineResets{
-    {"delta", "1", {"velocity_modes", "mean_reversion", "output_space", "expression_modes", "expression_bound", "scaled_steps"}},
+    {"delta", "1",
+     {"velocity_modes", "mean_reversion", "output_space", "expression_modes", "expression_bound", "scaled_steps", "expected_shape_reversion"}},
     {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
-    {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps"}},  // the paper's output: velocity modes instead
-    {"adversarial", "0", {"lambda_speed"}},
+    // the paper's output: velocity modes instead
+    {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "expected_shape_reversion"}},
+    {"mean_reversion", "0", {"expected_shape_reversion"}},  // it moves the reversion's target
+    {"adversarial", "0", {"lambda_speed", "lambda_offset"}},
 };
 
 /// Sets `key` in whichever configuration has it; false when neither does.

@@ -28,5 +28,15 @@ Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& r
   return ad::mean_all(ad::add(ad::square(ratio), bias));
 }
 
+Var displacement_mean_matching(Var displacements, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across) {
+  ad::check_shape(displacements.cols() == directions.rows() && real_moments.rows() == 1 && real_moments.cols() == directions.cols(),
+                  "displacement_mean_matching", "needs displacements (N, D), directions (D, K) and moments (1, K)");
+  ad::check_shape(real_moments.minCoeff() > 0, "displacement_mean_matching", "needs positive real moments");
+  MatMap inverse = ad::tape().new_value(1, real_moments.cols());
+  inverse = real_moments.cwiseInverse();
+  Var mean = ad::batch_mean_over_rows(ad::matmul(displacements, ad::tape().constant(directions)), across);
+  return ad::mean_all(ad::mul_rowvec(ad::square(mean), ad::tape().constant(inverse)));
+}
+
 }  // namespace losses
 SUHMO_END

@@ -33,5 +33,15 @@ Var stacked_velocities(const std::vector<Var>& positions);
 /// moments of the whole batch: with `across`, of every process's rows (ad::batch_mean_over_rows).
 Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across = {});
 
+/// The batch-mean displacement term (`suhmo train --lambda-offset`, not in the paper): a G that
+/// moves every reference by the same offset (all faces drift to one expression or one pan) has
+/// a batch-mean displacement from the reference that real motion does not have (for stationary
+/// motion E[x_t − x_0] = 0). With d = (X − X_0) P (N, K), X − X_0 the displacements of the
+/// graded frames from their references and s_k the data's mean squared displacement along P_k:
+///   L = mean_k mu_k^2 / s_k,   mu_k = mean_rows d_k,   dL/dd_nk = 2 mu_k / (s_k N K).
+/// Each sample may still go anywhere; only what all of them share costs. `displacements` (N, D),
+/// `directions` (D, K), `real_moments` (1, K, all > 0); mu is over every process's rows with `across`.
+Var displacement_mean_matching(Var displacements, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across = {});
+
 }  // namespace losses
 SUHMO_END

@@ -61,6 +61,10 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return !(c.output_space == OutputSpace::PoseExpression && c.velocity_modes > 0); }},
       {"scaled_steps", "needs output_space pose_expression (it scales the pose + expression step)",
        [](const ModelConfig& c) { return !c.scaled_steps || c.output_space == OutputSpace::PoseExpression; }},
+      {"expected_shape_reversion", "needs output_space pose_expression and mean_reversion > 0 (it moves the reversion's target)",
+       [](const ModelConfig& c) {
+         return !c.expected_shape_reversion || (c.output_space == OutputSpace::PoseExpression && c.mean_reversion > 0);
+       }},
       {"delta", "is defined for the rnn variant only", [](const ModelConfig& c) { return !(c.delta && c.variant == Variant::Transformer); }},
   };
   return rules;

@@ -198,6 +198,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     expression_basis_ = store.add("expression_basis", kFrameDim, c.expression_modes);
     pose_spread_ = store.add("pose_spread", 1, 2);
     if (c.scaled_steps) step_spread_ = store.add("step_spread", 1, kPoseDim + c.expression_modes);
+    if (c.expected_shape_reversion) expression_share_ = store.add("expression_share", 1, c.expression_modes);
     expression_bound_ = static_cast<Real>(c.expression_bound);
   }
 }
@@ -218,6 +219,14 @@ void Generator::set_step_spread(const Mat& step_spread) {
                       step_spread.minCoeff() > 0,
                   "set_step_spread", "needs a positive (1, 4 + expression_modes) spread and a generator with scaled_steps");
   step_spread_.value() = step_spread;
+}
+
+void Generator::set_expression_share(const Mat& share) {
+  ad::check_shape(expression_share_.defined() && share.rows() == 1 && share.cols() == expression_share_.cols() &&
+                      share.minCoeff() > 0 && share.maxCoeff() <= 1,
+                  "set_expression_share",
+                  "needs a (1, expression_modes) share in (0, 1] and a generator with expected_shape_reversion");
+  expression_share_.value() = share;
 }
 
 namespace {
@@ -242,6 +251,25 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
   }
   start_p_ = state_p_ = ad::tape().constant(p);
   reference_shape_ = ad::tape().constant(shapes);
+  target_p_ = start_p_;
+  if (expression_share_.defined()) {
+    // The reference's coefficients against the mean shape, their expected momentary part, and
+    // the state of the reference without it (within the bound, so that the target decodes).
+    const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
+    const Eigen::RowVectorXd share = expression_share_.value().cast<double>();
+    const auto bound = static_cast<double>(expression_bound_);
+    MatMap target = ad::tape().new_value(B, kPoseDim + K);
+    target = p;
+    for (Index b = 0; b < B; ++b) {
+      const Eigen::RowVectorXd coefficients = expression_coefficients(shapes.row(b).cast<double>() - mean, basis);
+      for (Index k = 0; k < K; ++k) {
+        double moved = -share[k] * coefficients[k];
+        if (bound > 0) moved = unbound(std::clamp(moved, -0.9 * bound, 0.9 * bound), bound);
+        target(b, kPoseDim + k) = Real(moved);
+      }
+    }
+    target_p_ = ad::tape().constant(target);
+  }
   last_frame_ = x0;  // p_0 decodes to x0 (up to rounding): frame 0 continues from p_0
 }
 
@@ -249,6 +277,7 @@ void Generator::keep_output_off_tape() {
   if (!state_p_.defined()) return;
   kept_p_ = state_p_.val();
   kept_start_p_ = start_p_.val();
+  kept_target_p_ = target_p_.val();
   kept_reference_shape_ = reference_shape_.val();
   kept_last_frame_ = last_frame_.val();
   output_kept_ = true;
@@ -258,6 +287,7 @@ Var Generator::pose_state_of(Var x) {
   if (output_kept_) {
     state_p_ = ad::tape().constant(kept_p_);
     start_p_ = ad::tape().constant(kept_start_p_);
+    target_p_ = ad::tape().constant(kept_target_p_);
     reference_shape_ = ad::tape().constant(kept_reference_shape_);
     last_frame_ = ad::tape().constant(kept_last_frame_);
     output_kept_ = false;
@@ -312,7 +342,7 @@ Var Generator::next_frame(const ModelConfig& c, Var x, Var out, Var x0) {
   // A constant copy, as the basis: the spread is data, not a weight.
   if (c.scaled_steps) out = ad::mul_rowvec(out, ad::tape().constant(step_spread_.value()));
   Var p = ad::add(previous, out);
-  if (c.mean_reversion > 0) p = ad::sub(p, ad::scale(ad::sub(previous, start_p_), static_cast<Real>(c.mean_reversion)));
+  if (c.mean_reversion > 0) p = ad::sub(p, ad::scale(ad::sub(previous, target_p_), static_cast<Real>(c.mean_reversion)));
   state_p_ = p;
   last_frame_ = decode(p);
   return last_frame_;

@@ -46,6 +46,10 @@ class Generator {
   /// Sets the unit of each pose + expression coordinate's step (ModelConfig::scaled_steps):
   /// (1, 4 + expression_modes), positive.
   void set_step_spread(const Mat& step_spread);
+  /// Sets the share of a reference's expression coefficients that is momentary expression
+  /// (ModelConfig::expected_shape_reversion; models/shape_model.hpp, expression_share):
+  /// (1, expression_modes), in (0, 1].
+  void set_expression_share(const Mat& share);
 
  protected:
   /// Adds the model's constants (velocity modes, shape model) that `c` asks for to `store`.
@@ -70,10 +74,13 @@ class Generator {
   ad::Parameter expression_basis_;  // (136, K) likewise constants
   ad::Parameter pose_spread_;       // (1, 2) likewise
   ad::Parameter step_spread_;       // (1, 4 + K) likewise, with scaled_steps
-  // Pose + expression state (B, 4 + K), its start p_0, the references' aligned shapes (B, 136)
-  // and the last decoded frame; on the tape, or as values after keep_output_off_tape().
-  Var state_p_, start_p_, reference_shape_, last_frame_;
-  Mat kept_p_, kept_start_p_, kept_reference_shape_, kept_last_frame_;
+  ad::Parameter expression_share_;  // (1, K) likewise, with expected_shape_reversion
+  // Pose + expression state (B, 4 + K), its start p_0, the state mean reversion pulls towards
+  // (p_0, or with expected_shape_reversion p_0 without the estimated momentary expression), the
+  // references' aligned shapes (B, 136) and the last decoded frame; on the tape, or as values
+  // after keep_output_off_tape().
+  Var state_p_, start_p_, target_p_, reference_shape_, last_frame_;
+  Mat kept_p_, kept_start_p_, kept_target_p_, kept_reference_shape_, kept_last_frame_;
   bool output_kept_ = false;
   Real expression_bound_ = 0;  // ModelConfig::expression_bound
 };

@@ -75,6 +75,15 @@ SUHMO_SETTING(double, expression_bound, 3, closed(0, 100), Fixed,
 SUHMO_SETTING(bool, scaled_steps, false, unbounded(), Fixed,
               "pose_expression: G's step of each coordinate is in units of that coordinate's RMS per-frame step in the "
               "training windows (not in the paper)")
+// A reference is one frame: its person's mean shape plus a momentary expression (a mouth wide
+// open, a turned head). Real continuations return towards the person's mean, which one frame only
+// lets us estimate: per direction, the frame's coefficients shrunk by the identity/expression
+// spread ratio of the training tracks (models/shape_model.hpp, expression_share). References in a
+// rare expression otherwise keep it for the whole generation (measured, docs/training.md).
+SUHMO_SETTING(bool, expected_shape_reversion, false, unbounded(), Fixed,
+              "pose_expression: mean reversion pulls the expression towards the expected mean shape of the reference's "
+              "person (the reference without its estimated momentary expression) instead of the reference itself (not in "
+              "the paper)")
 SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
               "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
 SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,

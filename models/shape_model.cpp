@@ -101,6 +101,7 @@ ShapeModel estimate_shape_model(const std::vector<TrackMatrix>& tracks, int mode
   }
 
   Eigen::MatrixXd moment = Eigen::MatrixXd::Zero(kFrameDim, kFrameDim);
+  std::vector<Eigen::RowVectorXd> track_means;
   double count = 0, scale_variance = 0, angle_variance = 0;
   for (std::size_t gi = 0; gi < groups.size(); ++gi) {
     const auto& g = groups[gi];
@@ -117,6 +118,7 @@ ShapeModel estimate_shape_model(const std::vector<TrackMatrix>& tracks, int mode
     Eigen::RowVectorXd own_mean = Eigen::RowVectorXd::Zero(kFrameDim);
     for (const Eigen::RowVectorXd& u : g) a.push_back(aligned(u)), own_mean += a.back();
     own_mean /= static_cast<double>(a.size());
+    track_means.push_back(own_mean);
     for (const Eigen::RowVectorXd& x : a) {
       const Eigen::VectorXd d = (x - own_mean).transpose();
       moment.noalias() += d * d.transpose();
@@ -140,14 +142,30 @@ ShapeModel estimate_shape_model(const std::vector<TrackMatrix>& tracks, int mode
   m.explained = total > 0 ? kept / total : 0;
   m.log_scale_spread = log_scale_spread;
   m.angle_spread = angle_spread;
+  m.identity_spread = Eigen::RowVectorXd::Zero(modes);
+  for (const Eigen::RowVectorXd& own : track_means)
+    m.identity_spread += expression_coefficients(own - mean, m.basis).array().square().matrix();
+  m.identity_spread = (m.identity_spread / static_cast<double>(track_means.size())).array().sqrt().matrix();
   return m;
+}
+
+Eigen::RowVectorXd expression_coefficients(const Eigen::RowVectorXd& deviation, const Eigen::MatrixXd& basis) {
+  Eigen::RowVectorXd c(basis.cols());
+  for (Eigen::Index k = 0; k < basis.cols(); ++k) {
+    const double norm = basis.col(k).squaredNorm();
+    c[k] = norm > 0 ? deviation.dot(basis.col(k).transpose()) / norm : 0.0;
+  }
+  return c;
+}
+
+Eigen::RowVectorXd expression_share(const ShapeModel& model) {
+  return (1.0 + model.identity_spread.array().square()).inverse().matrix();
 }
 
 PoseExpression fit_pose_expression(const Eigen::RowVectorXd& frame, const Eigen::RowVectorXd& reference,
                                    const Eigen::MatrixXd& basis, int rounds) {
   PoseExpression f;
   f.coefficients = Eigen::VectorXd::Zero(basis.cols());
-  const Eigen::VectorXd norms = basis.colwise().squaredNorm().transpose();
   for (int round = 0; round < rounds; ++round) {
     const Eigen::RowVectorXd shape = reference + (basis * f.coefficients).transpose();
     // The shape's own centroid is zero (S and E's columns are centred), so t is the frame's
@@ -161,8 +179,7 @@ PoseExpression fit_pose_expression(const Eigen::RowVectorXd& frame, const Eigen:
     const double scale = rotated.dot(z) / shape.squaredNorm();
     f.pose = {std::log(std::max(scale, 1e-12)), angle, c.x(), c.y()};
     const Eigen::RowVectorXd residual = shape_in_pose_frame(frame, f.pose) - reference;
-    for (Eigen::Index k = 0; k < basis.cols(); ++k)
-      f.coefficients[k] = norms[k] > 0 ? basis.col(k).dot(residual.transpose()) / norms[k] : 0.0;
+    f.coefficients = expression_coefficients(residual, basis).transpose();
   }
   return f;
 }

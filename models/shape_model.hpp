@@ -42,7 +42,20 @@ struct ShapeModel {
   /// Within-track standard deviations of the log-scale and the rotation (radians) of the frames
   /// against the mean shape: the spread the decoder's pose bound is measured in.
   double log_scale_spread = 0, angle_spread = 0;
+  /// (1, K): the RMS over tracks of their own mean shape's coefficients, in within-track standard
+  /// deviations: how much of each direction is identity rather than expression (about 2 on the
+  /// bundled train tracks, so one frame's coefficients are mostly its person's).
+  Eigen::RowVectorXd identity_spread;
 };
+
+/// The coefficients c of E c nearest to `deviation` (136, a unit shape minus the mean shape):
+/// c_k = E_k · d / |E_k|², exact since E's columns are orthogonal.
+Eigen::RowVectorXd expression_coefficients(const Eigen::RowVectorXd& deviation, const Eigen::MatrixXd& basis);
+
+/// The share of a frame's coefficients expected to be its momentary expression rather than its
+/// person's mean shape: with identity m ~ N(0, B²) and expression w ~ N(0, 1) per direction,
+/// E[w | m + w = g] = g / (1 + B²). Returns 1 / (1 + identity_spread²), elementwise.
+Eigen::RowVectorXd expression_share(const ShapeModel& model);
 
 /// Generalised Procrustes mean of all frames (every `frame_stride`-th), with mirrored copies of
 /// every track (training mirrors windows), and the K leading principal directions of the aligned

@@ -126,6 +126,22 @@ VelocityStatistics velocity_statistics(int modes, const data::WindowSampler& sam
   return {eig.eigenvectors().rightCols(modes).rowwise().reverse().cast<Real>(),
           (eig.eigenvalues().tail(modes).reverse().transpose() / count).cast<Real>()};
 }
+
+/// The mean squared displacement x_t − x_0 of training windows along each of `directions`
+/// (136, K), over every frame after the first: the batch-mean displacement term's unit.
+Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed) {
+  data::Rng rng(seed);
+  Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(directions.cols());
+  double count = 0;
+  const Eigen::MatrixXd p = directions.cast<double>();
+  for (int batch = 0; batch < 8; ++batch)
+    for (const TrackMatrix& w : sampler.sample(32, rng))
+      for (Eigen::Index t = 1; t < w.rows(); ++t) {
+        sum += ((w.row(t) - w.row(0)) * p).array().square().matrix();
+        count += 1;
+      }
+  return (sum / count).cwiseMax(1e-12).cast<Real>();
+}
 }  // namespace
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
@@ -149,6 +165,7 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
     Mat spread(1, 2);
     spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
     generator_->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
+    if (model_.expected_shape_reversion) generator_->set_expression_share(expression_share(shapes).cast<Real>());
     if (model_.scaled_steps) {
       data::Rng rng(train.seed + 3);
       std::vector<TrackMatrix> windows;
@@ -161,10 +178,12 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   d_augment_.noise = train_.d_augment_noise;
   // G's velocity modes and the moment-matching term use the same directions (same windows), or
   // 24 of them without modes; measured once.
-  if (model_.velocity_modes > 0 || train_.lambda_speed > 0) {
+  // The batch-mean displacement term uses them too, with the windows' displacement moments.
+  if (model_.velocity_modes > 0 || train_.lambda_speed > 0 || train_.lambda_offset > 0) {
     VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
     if (model_.velocity_modes > 0) generator_->set_velocity_basis(s.directions);
-    if (train_.lambda_speed > 0) {
+    if (train_.lambda_offset > 0) offset_moments_ = displacement_moments(s.directions, sampler_, train.seed + 2);
+    if (train_.lambda_speed > 0 || train_.lambda_offset > 0) {
       speed_directions_ = std::move(s.directions);
       speed_moments_ = std::move(s.moments);
     }
@@ -321,6 +340,17 @@ void Trainer::generator_step(StepStats& stats) {
                                                  speed_directions_, speed_moments_, across_processes);
     stats.g_speed = speed.val()(0, 0);
     loss = ad::add(loss, ad::scale(speed, static_cast<Real>(train_.lambda_speed)));
+  }
+  if (train_.lambda_offset > 0) {
+    ad::ProcessMean across_processes;
+    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
+    // The graded frames' displacements from the frame G started from (after a burn-in, hundreds
+    // of frames back: where a common offset has built up).
+    std::vector<Var> displacements;
+    for (std::size_t t = fake_positions.size() - static_cast<std::size_t>(model_.pred_len); t < fake_positions.size(); ++t)
+      displacements.push_back(ad::sub(fake_positions[t], r.positions.front()));
+    Var offset = losses::displacement_mean_matching(ad::concat_rows(displacements), speed_directions_, offset_moments_, across_processes);
+    loss = ad::add(loss, ad::scale(offset, static_cast<Real>(train_.lambda_offset)));
   }
   if (train_.lambda_rec > 0 && !r.reconstruction.empty()) {
     std::vector<Var> target(observed.begin() + 1, observed.end());

@@ -35,7 +35,7 @@ const fs::path kV1Run = fs::path(SUHMO_SOURCE_DIR) / "tests/golden/v1_run";
 
 TEST_CASE("config texts: both parsers are strict about keys and values", "[config]") {
   const std::string model = ModelConfig{}.to_text(), train = TrainConfig{}.to_text();
-  CHECK(model.rfind("config_version=5\n", 0) == 0);
+  CHECK(model.rfind("config_version=" + std::to_string(models::kConfigVersion) + "\n", 0) == 0);
   CHECK(ModelConfig::parse(model).to_text() == model);
   CHECK(TrainConfig::parse(train).to_text() == train);
   CHECK_THROWS_WITH(ModelConfig::parse(model + "colour=blue\n"), Catch::Contains("unknown key 'colour'"));
@@ -128,7 +128,7 @@ TEST_CASE("a run directory written before the configuration tables loads, and re
   CHECK(resumed == expected);
   // The resumed checkpoint is written in the current version and reads back as the same model.
   const nn::Checkpoint again = nn::load_checkpoint((run / "checkpoint.bin").string());
-  CHECK(again.config.rfind("config_version=5\n", 0) == 0);
+  CHECK(again.config.rfind("config_version=" + std::to_string(models::kConfigVersion) + "\n", 0) == 0);
   CHECK(ModelConfig::parse(again.config).to_text() == m.to_text());
 }
 

@@ -455,6 +455,32 @@ TEST_CASE("velocity moment matching: zero on the data's own moments, a bias cost
       {test::randn(4, 136, rng, 0.02), test::randn(4, 136, rng, 0.02), test::randn(4, 136, rng, 0.02)});
 }
 
+TEST_CASE("batch-mean displacement: free for offsets that cancel, a shared offset costs its size, the gradient checks", "[gradcheck][models]") {
+  std::mt19937_64 rng(23);
+  Mat directions = Eigen::HouseholderQR<Mat>(test::randn(136, 136, rng)).householderQ() * Mat::Identity(136, 4);
+  Mat moments(1, 4);
+  moments << Real(4e-4), Real(1e-4), Real(9e-6), Real(1e-6);
+  auto loss = [&](const Mat& displacements) {
+    Var l = losses::displacement_mean_matching(tape().constant(displacements), directions, moments);
+    const double value = l.val()(0, 0);
+    tape().clear();
+    return value;
+  };
+  // Samples displaced in opposite directions, in any size: no shared offset, no cost.
+  Mat apart = test::randn(10, 136, rng, 0.05);
+  Mat both(20, 136);
+  both << apart, -apart;
+  CHECK(loss(both) < 1e-20);
+  // Every sample moved by 0.5 RMS along the second direction (plus the cancelling part): the
+  // mean is 0.5 sqrt(s_2) there, so L = 0.25 / K.
+  both.rowwise() += Real(0.5 * std::sqrt(moments(0, 1))) * directions.col(1).transpose();
+  CHECK(std::abs(loss(both) - 0.25 / 4) < 2e-3 * (0.25 / 4));
+  REQUIRE_GRADCHECK(
+      "displacement_mean_matching",
+      [&](const std::vector<Var>& in) { return losses::displacement_mean_matching(ad::sub(in[0], in[1]), directions, moments); },
+      {test::randn(6, 136, rng, 0.02), test::randn(6, 136, rng, 0.02)});
+}
+
 TEST_CASE("training with velocity moment matching stays finite and reports the term", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     for (int modes : {0, 4}) {
@@ -463,6 +489,7 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
       c.velocity_modes = modes;
       models::TrainConfig training = tiny_training();
       training.lambda_speed = 0.1;
+      training.lambda_offset = modes == 4 ? 0.5 : 0.0;  // the batch-mean displacement term too
       training.burn_in = 6;
       models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
       double total = 0;
@@ -476,6 +503,14 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
       CHECK(total > 0.0);  // an untrained G starts almost still: far from the data's moments
     }
   }
+  // The batch-mean displacement term is part of G's loss: the same first step without it differs.
+  auto first_g_loss = [](double lambda_offset) {
+    models::TrainConfig training = tiny_training();
+    training.lambda_offset = lambda_offset;
+    models::Trainer trainer(tiny(models::Variant::Rnn), training, suhmo::testing::tiny_tracks());
+    return trainer.step().g_loss;
+  };
+  CHECK(first_g_loss(1.0) > first_g_loss(0.0));
 }
 
 TEST_CASE("the weight average of G follows its recurrence, is checkpointed and is what generation loads", "[models]") {

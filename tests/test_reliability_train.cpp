@@ -230,6 +230,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   };
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
+  CHECK(gan_training.lambda_offset == 1.0);
+  CHECK_FALSE(gan.expected_shape_reversion);
   CHECK(gan.mean_reversion == 0.05);
   CHECK(gan.output_space == models::OutputSpace::PoseExpression);
   CHECK(gan.expression_bound == 1.0);
@@ -249,6 +251,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(paper_d.discriminator_variant() == models::Variant::Transformer);
   const auto [l2, l2_training] = configuration("l2only", {"--adversarial=false"});
   CHECK(l2_training.lambda_speed == 0.0);  // L2-only means the L2 term alone
+  CHECK(l2_training.lambda_offset == 0.0);
   const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
@@ -256,6 +259,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(delta.velocity_modes == 0);
   CHECK(delta.output_space == models::OutputSpace::Landmarks);
   CHECK_FALSE(delta.scaled_steps);
+  const auto [no_pull, no_pull_training] = configuration("no_pull", {"--expected-shape-reversion", "--mean-reversion", "0"});
+  CHECK_FALSE(no_pull.expected_shape_reversion);  // nothing to move the target of
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
 
   // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.

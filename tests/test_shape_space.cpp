@@ -108,13 +108,15 @@ TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact p
 TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][models][shape]") {
   const models::ShapeModel shapes = models::estimate_shape_model(frames_of(suhmo::testing::tiny_tracks()), 3);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
-    // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps.
-    for (int wiring = 0; wiring < 3; ++wiring) {
+    // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps;
+    // bounded with reversion to the expected shape.
+    for (int wiring = 0; wiring < 4; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
       c.expression_bound = wiring == 1 ? 0.0 : 3.0;
-      c.mean_reversion = wiring == 1 ? 0.1 : 0.0;
+      c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 ? 0.2 : 0.0;
       c.anchor_input = wiring == 1;
       c.scaled_steps = wiring == 2;
+      c.expected_shape_reversion = wiring == 3;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
@@ -125,6 +127,7 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
         steps << Real(0.01), Real(0.02), Real(0.005), Real(0.007), Real(0.3), Real(0.2), Real(0.4);
         g->set_step_spread(steps);
       }
+      if (c.expected_shape_reversion) g->set_expression_share(models::expression_share(shapes).cast<Real>());
       // Faces in the unit square (the training coordinates), two observed frames.
       Mat x0(4, 136), x1(4, 136);
       const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
@@ -182,6 +185,51 @@ TEST_CASE("pose + expression step spread: the RMS per-frame step of each coordin
   ModelConfig landmarks = suhmo::testing::tiny_model_config(models::Variant::Rnn);
   landmarks.scaled_steps = true;
   CHECK_THROWS_AS(landmarks.validate(), std::invalid_argument);
+}
+
+TEST_CASE("expected shape reversion: a still G settles on the reference without its expected expression", "[models][shape]") {
+  const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
+  const models::ShapeModel m = models::estimate_shape_model(frames_of(tracks), 3);
+  REQUIRE(m.identity_spread.size() == 3);
+  CHECK(m.identity_spread.minCoeff() > 0);
+  const Eigen::RowVectorXd share = models::expression_share(m);
+  CHECK((share - (1.0 + m.identity_spread.array().square()).inverse().matrix()).cwiseAbs().maxCoeff() < 1e-15);
+  // expression_coefficients inverts E c.
+  Eigen::RowVectorXd c(3);
+  c << 0.7, -1.2, 0.4;
+  CHECK((models::expression_coefficients(c * m.basis.transpose(), m.basis) - c).cwiseAbs().maxCoeff() < 1e-9);
+
+  const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
+  for (bool expected : {false, true}) {
+    ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
+    config.mean_reversion = 0.1;
+    config.expected_shape_reversion = expected;
+    models::Trainer trainer(config, tiny_training(), tracks);
+    // A head with zero weights steps by nothing: the state follows the mean reversion alone.
+    ad::ParamStore& store = trainer.generator().params();
+    for (std::size_t i = 0; i < store.params().size(); ++i)
+      if (store.params()[i].name.rfind("head", 0) == 0) store.param(i).value().setZero();
+    const Mat mean = store.find("mean_shape").value();
+    const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
+    models::AnimatorOptions o;
+    o.samples = 2;
+    const TrackMatrix last = models::animate(trainer.generator(), reference, 300, o)[0].bottomRows(1);
+    const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
+    Eigen::RowVectorXd settled = own;
+    if (expected) {
+      const Eigen::RowVectorXd moved = -share.cwiseProduct(models::expression_coefficients(own - mean.cast<double>(), basis));
+      REQUIRE(moved.cwiseAbs().maxCoeff() < 0.9 * config.expression_bound);  // inside the bound: no clamp
+      settled += moved * basis.transpose();
+    }
+    const Eigen::RowVectorXd shape = models::shape_in_pose_frame(last, models::pose_of(last, mean.cast<double>()));
+    INFO((expected ? "expected shape" : "reference") << ": last frame off by " << (shape - settled).cwiseAbs().maxCoeff());
+    CHECK((shape - settled).cwiseAbs().maxCoeff() < 1e-3 * settled.cwiseAbs().maxCoeff());
+    if (expected) CHECK((shape - own).cwiseAbs().maxCoeff() > 1e-2 * own.cwiseAbs().maxCoeff());  // it did move
+    tape().clear();
+  }
+  ModelConfig still = tiny_pose_expression(models::Variant::Rnn);
+  still.expected_shape_reversion = true;
+  CHECK_THROWS_WITH(still.validate(), Catch::Contains("expected_shape_reversion"));
 }
 
 TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
