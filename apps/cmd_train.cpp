@@ -113,7 +113,6 @@ const std::vector<BaselineReset> kBaselineResets{
     {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
     // the paper's output: velocity modes instead
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "expected_shape_reversion"}},
-    {"mean_reversion", "0", {"expected_shape_reversion"}},  // it moves the reversion's target
     {"adversarial", "0", {"lambda_speed", "lambda_offset"}},
 };
 

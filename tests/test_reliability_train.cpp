@@ -259,8 +259,6 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(delta.velocity_modes == 0);
   CHECK(delta.output_space == models::OutputSpace::Landmarks);
   CHECK_FALSE(delta.scaled_steps);
-  const auto [no_pull, no_pull_training] = configuration("no_pull", {"--expected-shape-reversion", "--mean-reversion", "0"});
-  CHECK_FALSE(no_pull.expected_shape_reversion);  // nothing to move the target of
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
 
   // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.
