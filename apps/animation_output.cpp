@@ -78,9 +78,21 @@ void AnimationOutput::add_frame(const media::Image& frame) {
 }
 
 void AnimationOutput::close() {
-  if (impl_->gif) return impl_->gif->close();
+  finish();
+  commit();
+}
+
+void AnimationOutput::finish() {
+  if (impl_->gif) return impl_->gif->finish();
 #ifdef SUHMO_HAVE_EXTRACT
-  impl_->video->close();
+  impl_->video->finish();
+#endif
+}
+
+void AnimationOutput::commit() {
+  if (impl_->gif) return impl_->gif->commit();
+#ifdef SUHMO_HAVE_EXTRACT
+  impl_->video->commit();
 #endif
 }
 

@@ -30,6 +30,10 @@ class AnimationOutput {
   void add_frame(const media::Image& frame);
   /// Finishes the file and renames it to `path`; without it nothing is left behind.
   void close();
+  /// Finishes the file under its temporary name (where encoding can still fail)...
+  void finish();
+  /// ...and renames it to `path`: a command with several outputs finishes all before any commit.
+  void commit();
   /// What was written, e.g. "GIF, adaptive palette" or "H.264 video (libx264), yuv420p".
   std::string description() const;
 

@@ -227,19 +227,22 @@ int run_generate(int argc, char** argv) {
       file.write_at(header.size() + s * sample_bytes + static_cast<std::uint64_t>(first) * row_bytes,
                     {reinterpret_cast<const char*>(&buffer[static_cast<std::size_t>(s) * block * 136]), n * row_bytes});
   }
-  // The drawings are finished (and renamed) before the array replaces anything, so a drawing
-  // that fails costs no earlier --out.
+  // Every drawing is finished under its temporary name before any output replaces anything, so
+  // a drawing that fails costs no --out and no other drawing: all outputs or none.
+  std::vector<std::unique_ptr<AnimationOutput>> finished;
   std::vector<std::string> drawn;
   for (const auto& [flag, file_name] : drawings) {  // the same drawing as `suhmo render --input OUT --out FILE --size N`
     media::RenderOptions ro;
     ro.panel_width = ro.panel_height = gif_size;
     ro.style.line_width = std::max(1.0, gif_size / 160.0);
     const media::Renderer r(kept, ro);
-    AnimationOutput w(file_name, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), 25);
-    for (int t = 0; t < r.frames(); ++t) w.add_frame(r.frame(t));
-    w.close();
-    drawn.push_back(file_name + " (" + w.description() + ")");
+    auto w = std::make_unique<AnimationOutput>(file_name, r.panel(0, 0).width() * r.samples(), r.panel(0, 0).height(), 25);
+    for (int t = 0; t < r.frames(); ++t) w->add_frame(r.frame(t));
+    w->finish();
+    drawn.push_back(file_name + " (" + w->description() + ")");
+    finished.push_back(std::move(w));
   }
+  for (auto& w : finished) w->commit();
   file.commit();
 
   std::printf("wrote %s: %d samples x %d frames (%s model, checkpoint %s: %s)\n", out.c_str(), samples, frames + 1,

@@ -413,7 +413,7 @@ std::unique_ptr<SnapshotSelection> open_selection(const TrainRun& run, const mod
     std::printf("snapshots are kept but not scored: the run has no validation split\n");
     return nullptr;
   }
-  return std::make_unique<SnapshotSelection>(run.dir, run.scorer, trainer.iteration());
+  return std::make_unique<SnapshotSelection>(run.dir, run.scorer, trainer.iteration(), run.data.validation);
 }
 
 /// GAN quality moves up and down during training: snapshots let the run select the one that

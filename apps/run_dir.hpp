@@ -23,6 +23,8 @@ inline std::string synth_data_path(const std::string& run) { return run + "/synt
 inline std::string snapshots_path(const std::string& run) { return run + "/snapshots"; }
 inline std::string validation_path(const std::string& run) { return run + "/validation.csv"; }
 inline std::string best_path(const std::string& run) { return run + "/best"; }
+/// D's scores on real training and validation windows at every snapshot (D memorising its data).
+inline std::string discriminator_log_path(const std::string& run) { return run + "/discriminator.csv"; }
 std::string snapshot_path(const std::string& run, std::int64_t iteration);
 
 /// The `--data` value that selects the built-in synthetic dataset (written into the run

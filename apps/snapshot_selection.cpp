@@ -72,8 +72,29 @@ SnapshotScorer make_snapshot_scorer(const RunData& data) {
   };
 }
 
-SnapshotSelection::SnapshotSelection(std::string run, SnapshotScorer scorer, std::int64_t resumed_iteration)
-    : run_(std::move(run)), scorer_(std::move(scorer)), log_(validation_path(run_), resumed_iteration) {
+namespace {
+constexpr const char* kDiscriminatorLogHeader =
+    "iteration,frame_train,frame_validation,marginal_train,marginal_validation,joint_train,joint_validation";
+
+/// The discriminator log's lines up to `iteration` (a resumed run replays the later ones); just
+/// the header when there is no log yet.
+std::string discriminator_log_until(const std::string& path, std::int64_t iteration) {
+  std::string kept = std::string(kDiscriminatorLogHeader) + "\n";
+  if (!fs::exists(path)) return kept;
+  std::istringstream lines(read_bytes(path));
+  std::string line;
+  if (!std::getline(lines, line) || line != kDiscriminatorLogHeader)
+    throw std::runtime_error(path + ": not a discriminator log (its first line is not '" + kDiscriminatorLogHeader + "')");
+  while (std::getline(lines, line))
+    if (!line.empty() && std::atoll(line.c_str()) <= iteration) kept += line + "\n";
+  return kept;
+}
+}  // namespace
+
+SnapshotSelection::SnapshotSelection(std::string run, SnapshotScorer scorer, std::int64_t resumed_iteration, std::vector<Track> validation)
+    : run_(std::move(run)), scorer_(std::move(scorer)), log_(validation_path(run_), resumed_iteration), validation_(std::move(validation)) {
+  const std::string d_log = discriminator_log_path(run_);
+  if (fs::exists(d_log)) io::write_file_atomic(d_log, discriminator_log_until(d_log, resumed_iteration));
   // A kill between writing a row and copying its snapshot, or a resume from before the best
   // snapshot, can leave RUNDIR/best out of line with the rows kept: the rows decide.
   const std::string best_file = checkpoint_path(best_path(run_));
@@ -93,8 +114,26 @@ void SnapshotSelection::copy_to_best(std::int64_t iteration) const {
   io::write_file_atomic(checkpoint_path(best_path(run_)), read_bytes(from));
 }
 
+void SnapshotSelection::log_discriminator(models::Trainer& trainer, std::int64_t iteration) const {
+  // The same number of windows from each side and the same seed at every snapshot, so rows compare.
+  constexpr int kWindows = 64;
+  models::RealScores train, held_out;
+  try {
+    train = trainer.real_scores(trainer.training_tracks(), kWindows, 11);
+    held_out = trainer.real_scores(validation_, kWindows, 11);
+  } catch (const std::invalid_argument&) {
+    return;  // no validation track holds a training window: nothing to compare
+  }
+  char row[256];
+  std::snprintf(row, sizeof row, "%lld,%.5g,%.5g,%.5g,%.5g,%.5g,%.5g\n", static_cast<long long>(iteration), train.frame, held_out.frame,
+                train.marginal, held_out.marginal, train.joint, held_out.joint);
+  const std::string path = discriminator_log_path(run_);
+  io::write_file_atomic(path, discriminator_log_until(path, iteration - 1) + row);
+}
+
 void SnapshotSelection::score(models::Trainer& trainer, std::int64_t iteration, bool quiet) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (!validation_.empty()) log_discriminator(trainer, iteration);
   metrics::SnapshotScore s;
   {
     ad::NoGrad no_grad;

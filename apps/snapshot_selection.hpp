@@ -23,19 +23,23 @@ SnapshotScorer make_snapshot_scorer(const RunData& data);
 class SnapshotSelection {
  public:
   /// `resumed_iteration`: the checkpoint's iteration on --resume (rows after it are dropped
-  /// and RUNDIR/best is brought back in line with the rows kept), 0 for a new run.
-  SnapshotSelection(std::string run, SnapshotScorer scorer, std::int64_t resumed_iteration);
+  /// and RUNDIR/best is brought back in line with the rows kept), 0 for a new run. `validation`:
+  /// the held-out tracks D's scores on real windows are compared on (discriminator_log_path).
+  SnapshotSelection(std::string run, SnapshotScorer scorer, std::int64_t resumed_iteration, std::vector<Track> validation);
 
   /// Scores the snapshot just kept at snapshot_path(run, iteration) with the trainer's averaged
-  /// generator (the raw one without --ema), under NoGrad. Prints one line unless quiet.
+  /// generator (the raw one without --ema), under NoGrad, and logs D's mean scores on real
+  /// training and validation windows. Prints one line unless quiet.
   void score(models::Trainer& trainer, std::int64_t iteration, bool quiet);
 
  private:
   void copy_to_best(std::int64_t iteration) const;
+  void log_discriminator(models::Trainer& trainer, std::int64_t iteration) const;
 
   std::string run_;
   SnapshotScorer scorer_;
   metrics::SelectionLog log_;
+  std::vector<Track> validation_;
 };
 
 }  // namespace suhmo::cli

@@ -73,8 +73,9 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Texts before version 5 have no scaled pose + expression steps and start G from the real velocity.
   if (version < 5) kv.emplace(kind == ConfigKind::Model ? "scaled_steps" : "start_at_rest", "0");
-  // Texts before version 6 pull the expression towards the reference itself.
-  if (version < 6 && kind == ConfigKind::Model) kv.emplace("expected_shape_reversion", "0");
+  // Texts before version 6 pull the expression towards the reference itself and have no
+  // batch-mean displacement term.
+  if (version < 6) kv.emplace(kind == ConfigKind::Model ? "expected_shape_reversion" : "lambda_offset", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

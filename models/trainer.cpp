@@ -374,6 +374,29 @@ void Trainer::generator_step(StepStats& stats) {
   ad::tape().clear();
 }
 
+RealScores Trainer::real_scores(const std::vector<Track>& tracks, int count, std::uint64_t seed) {
+  ad::check_shape(count >= 2 && count % 2 == 0, "real_scores", "needs an even number of windows (pairs for the joint D)");
+  ad::NoGrad no_grad;
+  ad::tape().clear();
+  const data::WindowSampler sampler(tracks, sampler_options(model_, train_));
+  data::Rng rng(seed);
+  nn::Rng window_rng(seed + 1);
+  const std::vector<TrackMatrix> windows = sampler.sample(count, rng);
+  // Every window with the most observed frames training gives (k = max_observed).
+  std::vector<Var> positions;
+  for (Eigen::Index t = 0; t < windows.front().rows(); ++t) {
+    MatMap x = ad::tape().new_value(count, kFrameDim);
+    for (int b = 0; b < count; ++b) x.row(b) = windows[static_cast<std::size_t>(b)].row(t).cast<Real>();
+    positions.push_back(ad::tape().constant(x));
+  }
+  const std::vector<Var> features = sequence_features(positions);
+  const Scores s =
+      discriminators_->score(features, model_.max_observed, draw_windows(model_, static_cast<int>(features.size()), window_rng));
+  const RealScores r{s.frame.val().mean(), s.marginal.val().mean(), s.joint.val().mean()};
+  ad::tape().clear();
+  return r;
+}
+
 StepStats Trainer::step() {
   if (train_.lr_step > 0) {
     nn::StepLR(train_.lr_g, train_.lr_step, train_.lr_gamma).apply(*adam_g_, iteration_);

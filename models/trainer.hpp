@@ -52,6 +52,11 @@ struct StepStats {
   bool finite() const;
 };
 
+/// The discriminators' mean scores on real windows (hinge: a D sure of its data scores >= 1).
+struct RealScores {
+  double frame = 0, marginal = 0, joint = 0;
+};
+
 class Trainer {
  public:
   /// With `parallel` (kept, not owned), this is one process of a data-parallel run: TrainConfig::
@@ -68,6 +73,12 @@ class Trainer {
   /// The weight average (TrainConfig::ema_decay), or the raw G when there is none.
   Generator& averaged_generator() { return ema_generator_ ? *ema_generator_ : *generator_; }
   Discriminators& discriminators() { return *discriminators_; }
+  /// D's mean scores on `count` (even) real windows of `tracks`, drawn as training draws them
+  /// with `seed` (training's random state is not touched), under NoGrad. On the training tracks
+  /// against held-out ones, the gap is how far D has memorised its data. Clears the tape.
+  RealScores real_scores(const std::vector<Track>& tracks, int count, std::uint64_t seed);
+  /// The tracks G and D train on.
+  const std::vector<Track>& training_tracks() const { return sampler_.tracks(); }
 
   nn::Checkpoint checkpoint() const;
   /// Throws nn::CheckpointError when the checkpoint is not of this model.

@@ -52,6 +52,35 @@ TEST_CASE("generate: a full disk gives a clear error, no partial file, and keeps
   CHECK(leftovers(dir, "motion.npy").empty());
 }
 
+TEST_CASE("generate with --gif and --video: a drawing that fails leaves no output at all", "[reliability][media]") {
+  const fs::path dir = temp_dir("gen_two_drawings");
+  const std::string ref = pose_npy(dir), out = (dir / "motion.npy").string(), gif = (dir / "motion.gif").string(),
+                    video = (dir / "motion.mp4").string();
+  const std::vector<std::string> args{"generate", "--model", tiny_model().string(), "--reference", ref, "--out", out, "--frames", "1",
+                                      "--samples", "1", "--gif", gif, "--video", video, "--gif-size", "16", "--threads", "1"};
+  // Without a limit all three are written, and their sizes are what the limit below is chosen for.
+  const Result free = exec_suhmo(args);
+  if (free.code != 0 && free.err.find("built without") != std::string::npos) {
+    WARN("suhmo built without GIF or video output: skipped");
+    return;
+  }
+  REQUIRE(free.code == 0);
+  // The array (1216 bytes) and the GIF (about 1.1 kB) fit under the limit; the MP4 (about 1.8 kB),
+  // drawn after the GIF, does not: the GIF was finished, and must not be left behind.
+  constexpr long long kLimit = 1500;
+  REQUIRE(fs::file_size(out) <= kLimit);
+  REQUIRE(fs::file_size(gif) <= kLimit);
+  REQUIRE(fs::file_size(video) > kLimit);
+  for (const std::string& f : {out, gif, video}) fs::remove(f);
+  const Result r = exec_suhmo(args, disk_full(kLimit));
+  CHECK(r.code == 1);
+  CHECK(r.err.find(video) != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  CHECK_FALSE(fs::exists(gif));
+  CHECK_FALSE(fs::exists(video));
+  CHECK(leftovers(dir, "motion").empty());
+}
+
 TEST_CASE("generate killed at random moments never leaves a partial output", "[reliability]") {
   const fs::path dir = temp_dir("gen_kill");
   const std::string ref = pose_npy(dir), out = (dir / "motion.npy").string();

@@ -4,6 +4,7 @@
 // Tiny runs (hidden 16, batch 4) on the 4-clip synthetic dataset of test_reliability_util.hpp.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <algorithm>
 #include <cstdlib>
@@ -205,6 +206,17 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   const double score_2 = std::stod(field(lines[1], selection_column)), score_4 = std::stod(field(lines[2], selection_column));
   CHECK((best_iteration == "00000004" ? score_4 < score_2 : score_2 <= score_4));
 
+  // D's scores on real training and validation windows, one row per snapshot, all finite.
+  std::istringstream d_log(slurp(run / "discriminator.csv"));
+  std::vector<std::string> d_lines;
+  for (std::string line; std::getline(d_log, line);) d_lines.push_back(line);
+  REQUIRE(d_lines.size() == 3);
+  CHECK(d_lines[0] == "iteration,frame_train,frame_validation,marginal_train,marginal_validation,joint_train,joint_validation");
+  CHECK(d_lines[1].rfind("2,", 0) == 0);
+  CHECK(d_lines[2].rfind("4,", 0) == 0);
+  for (std::size_t c = 1; c <= 6; ++c) CHECK(std::isfinite(std::stod(field(d_lines[2], c))));
+  CHECK(field(d_lines[1], 1) != field(d_lines[2], 1));  // D trained between the snapshots
+
   // generate: the default is best; last, best and an iteration can be named.
   const std::string ref = reference_track();
   const fs::path out = temp_dir("selected_out") / "g.npy";
@@ -246,5 +258,12 @@ TEST_CASE("selection: scoring snapshots does not change training, and a resumed 
   exec_ok(with(resume_args(dir / "resumed", 4, 2), {"--keep-every", "2"}));
   CHECK(loss_rows(dir / "resumed") == loss_rows(selected_run()));
   CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
+  CHECK(slurp(dir / "resumed" / "discriminator.csv") == slurp(selected_run() / "discriminator.csv"));
   CHECK(fs::exists(dir / "resumed" / "best" / "checkpoint.bin"));  // its bytes differ: the first part ran with --iters 3
+  // Resumed from before the last snapshot: its rows are replayed, not repeated.
+  fs::copy_file(dir / "resumed" / "snapshots" / "00000002" / "checkpoint.bin", dir / "resumed" / "checkpoint.bin",
+                fs::copy_options::overwrite_existing);
+  exec_ok(with(resume_args(dir / "resumed", 4, 2), {"--keep-every", "2"}));
+  CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
+  CHECK(slurp(dir / "resumed" / "discriminator.csv") == slurp(selected_run() / "discriminator.csv"));
 }

@@ -190,6 +190,16 @@ void VideoEncoder::add_frame(const Image& image) {
 }
 
 void VideoEncoder::close() {
+  finish();
+  commit();
+}
+
+void VideoEncoder::commit() {
+  if (!impl_ || impl_->format != nullptr) throw std::logic_error("VideoEncoder: commit() before finish()");
+  impl_->file.commit();
+}
+
+void VideoEncoder::finish() {
   if (!impl_ || impl_->format == nullptr) throw std::logic_error("VideoEncoder: already closed");
   Impl& m = *impl_;
   if (frames_ == 0) throw std::runtime_error("cannot write video " + m.file.path() + ": no frames");
@@ -198,7 +208,6 @@ void VideoEncoder::close() {
   if (int rc = avio_closep(&m.format->pb); rc < 0) m.fail("closing", rc);
   avformat_free_context(m.format);
   m.format = nullptr;
-  m.file.commit();
 }
 
 }  // namespace suhmo::media

@@ -34,8 +34,14 @@ class VideoEncoder {
 
   /// Encodes one frame (of the constructor's size).
   void add_frame(const Image& frame);
-  /// Flushes the encoder, finishes the container and moves the file to its final name.
+  /// Flushes the encoder, finishes the container and moves the file to its final name:
+  /// finish() then commit().
   void close();
+  /// Flushes the encoder and finishes the container under the temporary name, so that a
+  /// command with several outputs can complete all of them before committing any.
+  void finish();
+  /// Moves the finished file to its final name.
+  void commit();
 
   int frames() const { return frames_; }
   const std::string& encoder() const;
