@@ -114,9 +114,16 @@ std::int64_t checkpoint_iteration_record(const nn::Checkpoint& c) {
   return iteration;
 }
 
-std::unique_ptr<ModelTrainer> make_trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks) {
-  if (is_variational(model.variant)) return std::make_unique<VaeTrainer>(model, train, std::move(tracks));
-  return std::make_unique<Trainer>(model, train, std::move(tracks));
+std::unique_ptr<ModelTrainer> make_trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks,
+                                           DataParallel* parallel) {
+  if (is_variational(model.variant)) {
+    // One process of one is a single-process run; the VAE trainer has no gradient averaging.
+    if (parallel && parallel->size() > 1)
+      throw std::invalid_argument(std::string("variant ") + to_string(model.variant) + " trains in one process only (data-parallel "
+                                  "training is SUHMo's), not on " + std::to_string(parallel->size()) + " processes");
+    return std::make_unique<VaeTrainer>(model, train, std::move(tracks));
+  }
+  return std::make_unique<Trainer>(model, train, std::move(tracks), parallel);
 }
 
 }  // namespace models

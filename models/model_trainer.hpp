@@ -14,6 +14,7 @@
 #include "data/preprocess.hpp"
 #include "models/config.hpp"
 #include "models/config_table.hpp"
+#include "models/data_parallel.hpp"
 #include "models/generator.hpp"
 #include "nn/checkpoint.hpp"
 
@@ -66,8 +67,12 @@ class ModelTrainer {
   virtual void restore(const nn::Checkpoint& checkpoint) = 0;
 };
 
-/// The trainer of `model.variant`: a VaeTrainer for actor and hitdvae, else a (GAN) Trainer.
-std::unique_ptr<ModelTrainer> make_trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks);
+/// The trainer of `model.variant`: a VaeTrainer for actor and hitdvae, else a (GAN) Trainer, one
+/// process of a data-parallel run with `parallel` (models::Trainer's constructor). The VAE
+/// trainers train in one process: with `parallel` of more than one process they throw
+/// std::invalid_argument.
+std::unique_ptr<ModelTrainer> make_trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks,
+                                           DataParallel* parallel = nullptr);
 
 /// Model kind written into checkpoints (every variant: generate and eval load any of them).
 inline constexpr const char* kCheckpointKind = "suhmo-gan";

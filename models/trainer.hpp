@@ -15,17 +15,27 @@
 #include "losses/d_augment.hpp"
 #include "losses/gan_losses.hpp"
 #include "models/config_table.hpp"
-#include "models/model_trainer.hpp"
+#include "models/data_parallel.hpp"
 #include "models/discriminator.hpp"
+#include "models/model_trainer.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/optim.hpp"
 
 SUHMO_BEGIN
 namespace models {
 
+/// The discriminators' mean scores on real windows (hinge: a D sure of its data scores >= 1).
+struct RealScores {
+  double frame = 0, marginal = 0, joint = 0;
+};
+
 class Trainer final : public ModelTrainer {
  public:
-  Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks);
+  /// With `parallel` (kept, not owned), this is one process of a data-parallel run: TrainConfig::
+  /// batch is the global batch, this process trains on its share of the rows and averages the
+  /// gradients (and the step's statistics) with the others; every process then holds the same
+  /// model, equal within float32 summation error to a single process's on the whole batch.
+  Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel = nullptr);
 
   StepStats step() override;
   std::int64_t iteration() const override { return iteration_; }
@@ -35,6 +45,12 @@ class Trainer final : public ModelTrainer {
   /// The weight average (TrainConfig::ema_decay), or the raw G when there is none.
   Generator& averaged_generator() override { return ema_generator_ ? *ema_generator_ : *generator_; }
   Discriminators& discriminators() { return *discriminators_; }
+  /// D's mean scores on `count` (even) real windows of `tracks`, drawn as training draws them
+  /// with `seed` (training's random state is not touched), under NoGrad. On the training tracks
+  /// against held-out ones, the gap is how far D has memorised its data. Clears the tape.
+  RealScores real_scores(const std::vector<Track>& tracks, int count, std::uint64_t seed);
+  /// The tracks G and D train on.
+  const std::vector<Track>& training_tracks() const { return sampler_.tracks(); }
 
   nn::Checkpoint checkpoint() const override;
   /// Throws nn::CheckpointError when the checkpoint is not of this model.
@@ -53,6 +69,8 @@ class Trainer final : public ModelTrainer {
   std::optional<ad::ConstantOperandScope> weights_constant_until_update() const;
   double discriminator_step(StepStats& stats);
   void generator_step(StepStats& stats);
+  void average_gradients(ad::ParamStore& store) const;
+  void average_statistics(StepStats& stats) const;
 
   ModelConfig model_;
   TrainConfig train_;
@@ -64,7 +82,10 @@ class Trainer final : public ModelTrainer {
   data::Rng data_rng_;
   losses::DiscriminatorAugment d_augment_;
   Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
+  Mat offset_moments_;                    ///< (1, K): the batch-mean displacement term's unit; empty when it is off
   std::int64_t iteration_ = 0;
+  DataParallel* parallel_ = nullptr;
+  BatchShare share_;  ///< this process's rows of each batch
 };
 
 /// The checkpoint store of G's weight average (TrainConfig::ema_decay), when the run keeps one.

@@ -10,7 +10,8 @@ namespace models {
 
 void validate_for_vae(const TrainConfig& train) {
   const TrainConfig defaults;
-  for (const char* key : {"lambda_l2", "lambda_rec", "lambda_speed", "warmup_iters", "burn_in", "ema_decay", "d_augment", "d_augment_noise"}) {
+  for (const char* key : {"lambda_l2", "lambda_rec", "lambda_speed", "lambda_offset", "warmup_iters", "burn_in", "start_at_rest", "ema_decay",
+                          "d_augment", "d_augment_noise"}) {
     const Setting<TrainConfig>* s = find_setting(TrainConfig::settings(), key);
     if (s->get(train) != s->get(defaults))
       throw SettingError(key, "is a SUHMo (GAN) training setting; actor and hitdvae train without it (leave it at " + s->get(defaults) + ")");

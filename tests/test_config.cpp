@@ -35,7 +35,7 @@ const fs::path kV1Run = fs::path(SUHMO_SOURCE_DIR) / "tests/golden/v1_run";
 
 TEST_CASE("config texts: both parsers are strict about keys and values", "[config]") {
   const std::string model = ModelConfig{}.to_text(), train = TrainConfig{}.to_text();
-  CHECK(model.rfind("config_version=6\n", 0) == 0);
+  CHECK(model.rfind("config_version=" + std::to_string(models::kConfigVersion) + "\n", 0) == 0);
   CHECK(ModelConfig::parse(model).to_text() == model);
   CHECK(TrainConfig::parse(train).to_text() == train);
   CHECK_THROWS_WITH(ModelConfig::parse(model + "colour=blue\n"), Catch::Contains("unknown key 'colour'"));
@@ -103,6 +103,18 @@ TEST_CASE("config texts: versions and the migration of version 1", "[config]") {
   CHECK(t.keep_every == 0);
   // ...but a version 2 text must have every key.
   CHECK_THROWS_WITH(ModelConfig::parse(with(model, "head_skip", "")), Catch::Contains("missing key 'head_skip'"));
+  // A version 6 text has no variational settings; it reads as the code of the time ran, and the
+  // variational keys are required from version 7 on.
+  ModelConfig non_default_vae;
+  non_default_vae.latent = 5;
+  non_default_vae.vae_layers = 3;
+  non_default_vae.kl_weight = 0.5;
+  non_default_vae.chain_windows = false;
+  std::string v6_model = with(model, "config_version", "6");
+  for (const char* key : {"latent", "vae_layers", "kl_weight", "chain_windows"}) v6_model = with(v6_model, key, "");
+  CHECK(ModelConfig::parse(v6_model).to_text() == model);
+  CHECK(ModelConfig::parse(non_default_vae.to_text()).to_text() != model);
+  CHECK_THROWS_WITH(ModelConfig::parse(with(model, "kl_weight", "")), Catch::Contains("missing key 'kl_weight'"));
 }
 
 TEST_CASE("a run directory written before the configuration tables loads, and resumes as that code continued it",
@@ -128,7 +140,7 @@ TEST_CASE("a run directory written before the configuration tables loads, and re
   CHECK(resumed == expected);
   // The resumed checkpoint is written in the current version and reads back as the same model.
   const nn::Checkpoint again = nn::load_checkpoint((run / "checkpoint.bin").string());
-  CHECK(again.config.rfind("config_version=6\n", 0) == 0);
+  CHECK(again.config.rfind("config_version=" + std::to_string(models::kConfigVersion) + "\n", 0) == 0);
   CHECK(ModelConfig::parse(again.config).to_text() == m.to_text());
 }
 

@@ -231,6 +231,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   };
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
+  CHECK(gan_training.lambda_offset == 1.0);
+  CHECK_FALSE(gan.expected_shape_reversion);
   CHECK(gan.mean_reversion == 0.05);
   CHECK(gan.output_space == models::OutputSpace::PoseExpression);
   CHECK(gan.expression_bound == 1.0);
@@ -250,6 +252,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(paper_d.discriminator_variant() == models::Variant::Transformer);
   const auto [l2, l2_training] = configuration("l2only", {"--adversarial=false"});
   CHECK(l2_training.lambda_speed == 0.0);  // L2-only means the L2 term alone
+  CHECK(l2_training.lambda_offset == 0.0);
   const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
@@ -258,6 +261,13 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(delta.output_space == models::OutputSpace::Landmarks);
   CHECK_FALSE(delta.scaled_steps);
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
+  const auto [actor, actor_training] = configuration("actor", {"--variant", "actor", "--embed", "8", "--latent", "4", "--vae-layers", "1"});
+  CHECK(actor.output_space == models::OutputSpace::Landmarks);
+  CHECK(actor.mean_reversion == 0.0);
+  CHECK_FALSE(actor.anchor_input);
+  CHECK(actor_training.lambda_speed == 0.0);
+  CHECK(actor_training.lambda_offset == 0.0);
+  CHECK(actor_training.burn_in == 0);
 
   // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.
   const fs::path run = dir / "resumed";
@@ -296,5 +306,13 @@ TEST_CASE("suhmo train --variant actor / hitdvae: a resumed run logs the same lo
              out.string(), "--threads", "1"});
     const data::NpyArray a = data::read_npy(out.string());
     CHECK(a.shape == std::vector<std::size_t>{2, 21, 68, 2});
+    // Snapshots are scored on the validation split as SUHMo's are; there is no D to log.
+    const fs::path kept = dir / "kept";
+    std::vector<std::string> keep = args(kept, 2);
+    keep.insert(keep.end(), {"--keep-every", "2"});
+    exec_ok(keep);
+    CHECK(fs::exists(kept / "validation.csv"));
+    CHECK(fs::exists(kept / "best" / "checkpoint.bin"));
+    CHECK_FALSE(fs::exists(kept / "discriminator.csv"));
   }
 }

@@ -4,6 +4,7 @@
 // Tiny runs (hidden 16, batch 4) on the 4-clip synthetic dataset of test_reliability_util.hpp.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <algorithm>
 #include <cstdlib>
@@ -37,8 +38,18 @@ void expect_error(const std::vector<std::string>& args, int code, const std::vec
   CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);  // one line
 }
 
+/// `args` with the flags of `extra` (flag, value pairs) set: a flag already there gets the new
+/// value (a repeated flag is an error), others are appended.
 std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& extra) {
-  args.insert(args.end(), extra.begin(), extra.end());
+  for (std::size_t i = 0; i + 1 < extra.size(); i += 2) {
+    const auto it = std::find(args.begin(), args.end(), extra[i]);
+    if (it != args.end() && it + 1 != args.end()) {
+      *(it + 1) = extra[i + 1];
+    } else {
+      args.push_back(extra[i]);
+      args.push_back(extra[i + 1]);
+    }
+  }
   return args;
 }
 
@@ -130,6 +141,17 @@ TEST_CASE("data: the run records its dataset; --resume continues on it and refus
   REQUIRE(tracks.size() >= 2);
   fs::copy_file(tracks[0], tracks[1], fs::copy_options::overwrite_existing);
   expect_error({"train", "--resume", "--out", run2.string(), "--iters", "2"}, 1, {other.string(), "has changed"});
+
+  // Asked for explicitly, both go on, and the run records the data it now trains on.
+  r = exec_ok({"train", "--resume", "--resume-on-other-data", "--out", run2.string(), "--iters", "2", "--threads", "1"});
+  CHECK(contains(r.out, "changed since the checkpoint"));
+  exec_ok({"train", "--resume", "--out", run2.string(), "--iters", "3", "--threads", "1"});  // the new fingerprint is recorded
+  r = exec_ok({"train", "--resume", "--resume-on-other-data", "--data", other.string(), "--out", run.string(), "--iters", "5",
+               "--threads", "1"});
+  CHECK(contains(r.out, "data " + other.string()));
+  r = exec_ok({"train", "--resume", "--out", run.string(), "--iters", "6", "--threads", "1"});
+  CHECK(contains(r.out, "data " + other.string()));
+  expect_error({"train", "--resume-on-other-data", "--out", (dir / "run3").string(), "--iters", "1"}, 2, {"--resume-on-other-data needs --resume"});
 }
 
 TEST_CASE("validation split: bad shares and data without identities are refused before any output", "[reliability][data]") {
@@ -184,6 +206,17 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   const double score_2 = std::stod(field(lines[1], selection_column)), score_4 = std::stod(field(lines[2], selection_column));
   CHECK((best_iteration == "00000004" ? score_4 < score_2 : score_2 <= score_4));
 
+  // D's scores on real training and validation windows, one row per snapshot, all finite.
+  std::istringstream d_log(slurp(run / "discriminator.csv"));
+  std::vector<std::string> d_lines;
+  for (std::string line; std::getline(d_log, line);) d_lines.push_back(line);
+  REQUIRE(d_lines.size() == 3);
+  CHECK(d_lines[0] == "iteration,frame_train,frame_validation,marginal_train,marginal_validation,joint_train,joint_validation");
+  CHECK(d_lines[1].rfind("2,", 0) == 0);
+  CHECK(d_lines[2].rfind("4,", 0) == 0);
+  for (std::size_t c = 1; c <= 6; ++c) CHECK(std::isfinite(std::stod(field(d_lines[2], c))));
+  CHECK(field(d_lines[1], 1) != field(d_lines[2], 1));  // D trained between the snapshots
+
   // generate: the default is best; last, best and an iteration can be named.
   const std::string ref = reference_track();
   const fs::path out = temp_dir("selected_out") / "g.npy";
@@ -225,5 +258,12 @@ TEST_CASE("selection: scoring snapshots does not change training, and a resumed 
   exec_ok(with(resume_args(dir / "resumed", 4, 2), {"--keep-every", "2"}));
   CHECK(loss_rows(dir / "resumed") == loss_rows(selected_run()));
   CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
+  CHECK(slurp(dir / "resumed" / "discriminator.csv") == slurp(selected_run() / "discriminator.csv"));
   CHECK(fs::exists(dir / "resumed" / "best" / "checkpoint.bin"));  // its bytes differ: the first part ran with --iters 3
+  // Resumed from before the last snapshot: its rows are replayed, not repeated.
+  fs::copy_file(dir / "resumed" / "snapshots" / "00000002" / "checkpoint.bin", dir / "resumed" / "checkpoint.bin",
+                fs::copy_options::overwrite_existing);
+  exec_ok(with(resume_args(dir / "resumed", 4, 2), {"--keep-every", "2"}));
+  CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
+  CHECK(slurp(dir / "resumed" / "discriminator.csv") == slurp(selected_run() / "discriminator.csv"));
 }
