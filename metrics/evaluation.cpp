@@ -260,6 +260,14 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
     res.drift = suite.fld_drift(test, long_seqs, o.drift_block, o.drift_frames);
     res.implausible_drift = suite.implausible_drift(long_all, o.drift_block, o.drift_frames);
     res.drift_references = static_cast<long>(long_seqs.size());
+    const Eigen::RowVectorXd& mean_shape = suite.plausibility().mean_shape();
+    const int from = o.drift_frames / 2, to = o.drift_frames + 1;
+    std::vector<std::vector<TrackMatrix>> drift_groups;
+    for (std::size_t i : drift_idx) drift_groups.push_back(gen[i]);
+    if (drift_groups.size() >= 2) res.reference_collapse = reference_collapse(drift_groups, mean_shape, from, to);
+    std::vector<std::vector<TrackMatrix>> real_groups;
+    for (TrackMatrix& w : cut_windows(train, to, from)) real_groups.push_back({std::move(w)});
+    if (real_groups.size() >= 2) res.reference_collapse_real = reference_collapse(real_groups, mean_shape, from, to);
   }
   if (o.anchors) res.anchors = compute_anchors(suite, train, test, AnchorOptions{kScoredFrames, 20, o.drift_frames, o.seed});
   res.metric_seconds = seconds_since(t1);
@@ -355,7 +363,9 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
   }
   j << "  ],\n";
   j << "  \"drift\": {\"block\": " << o.drift_block << ", \"references\": " << r.drift_references
-    << ", \"fld\": " << drift_json(r.drift) << ", \"implausible_share\": " << list_json(r.implausible_drift) << "},\n";
+    << ", \"fld\": " << drift_json(r.drift) << ", \"implausible_share\": " << list_json(r.implausible_drift)
+    << ", \"reference_collapse\": " << num(r.reference_collapse) << ", \"reference_collapse_real_train\": " << num(r.reference_collapse_real)
+    << "},\n";
   j << "  \"anchors\": {";
   for (std::size_t a = 0; a < r.anchors.size(); ++a)
     j << (a ? "," : "") << "\n    " << str(r.anchors[a].name) << ": "
@@ -410,6 +420,11 @@ std::string format_eval(const EvalResult& r) {
       out += buf;
     }
     out += '\n';
+  }
+  if (std::isfinite(r.reference_collapse)) {
+    std::snprintf(buf, sizeof buf, "collapse across references (mean cosine of their shape offsets, 1 = all move alike): %.2f (real train windows %.2f)\n",
+                  r.reference_collapse, r.reference_collapse_real);
+    out += buf;
   }
   if (!r.horizons.empty() && !r.horizons.front().report.kmd.empty()) {
     const KernelDistance& k = r.horizons.front().report.kmd.back().result;

@@ -19,7 +19,8 @@
 //     compared with the real spread of the test windows' frames 0..F (motion_stats.hpp).
 //  6. Drift: FLD of each 40-frame block of generated frames 1..drift_frames of sample 0 of the
 //     drift references against all frames of the test tracks (MetricSuite::fld_drift), and the
-//     implausible share of each block over all samples of the drift references.
+//     implausible share of each block over all samples of the drift references, and whether
+//     the drift references all move the same way (reference_collapse, motion_stats.hpp).
 //     KMD_tau (kernel.hpp) has no small-sample bias and so uses more data: the last 40 frames of
 //     EVERY sample against every tau-frame window of the whole test tracks (stride tau/4). The
 //     implausible share counts every frame of those last 40 frames of every sample.
@@ -39,6 +40,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <limits>
 #include <vector>
 
 #include "metrics/anchors.hpp"
@@ -90,6 +92,11 @@ struct EvalResult {
   std::vector<FrechetResult> drift;   ///< FLD per block, sample 0 of the drift references
   std::vector<double> implausible_drift;  ///< implausible share per block, all samples of the drift references
   long drift_references = 0;
+  /// reference_collapse over the second half of the drift generations (all samples), and the
+  /// same for real windows of that length cut from the train tracks, each window its own
+  /// reference (NaN when there are too few of either).
+  double reference_collapse = std::numeric_limits<double>::quiet_NaN();
+  double reference_collapse_real = std::numeric_limits<double>::quiet_NaN();
   std::vector<AnchorRow> anchors;  ///< compute_anchors on train/test (empty when disabled)
   double generation_seconds = 0, metric_seconds = 0;
 };

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "metrics/features.hpp"
+#include "metrics/plausibility.hpp"
 
 namespace suhmo::metrics {
 namespace {
@@ -97,6 +98,31 @@ Diversity diversity(const std::vector<std::vector<TrackMatrix>>& groups, const s
   d.real = motion_spread(real);
   d.ratio = d.real > 0 ? d.generated / d.real : 0.0;
   return d;
+}
+
+double reference_collapse(const std::vector<std::vector<TrackMatrix>>& groups, const Eigen::RowVectorXd& mean_shape, int from, int to) {
+  if (groups.size() < 2) throw std::invalid_argument("reference_collapse: needs at least 2 references");
+  if (from < 1 || to <= from) throw std::invalid_argument("reference_collapse: needs 1 <= from < to");
+  std::vector<Eigen::RowVectorXd> offsets;
+  for (const std::vector<TrackMatrix>& g : groups) {
+    Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(mean_shape.size());
+    double count = 0;
+    for (const TrackMatrix& s : g) {
+      if (s.rows() < to) throw std::invalid_argument("reference_collapse: a sequence is shorter than " + std::to_string(to) + " frames");
+      const Eigen::RowVectorXd reference = align_shape(s.row(0), mean_shape);
+      for (int t = from; t < to; ++t) sum += align_shape(s.row(t), mean_shape) - reference, count += 1;
+    }
+    if (count == 0) throw std::invalid_argument("reference_collapse: a reference has no sequence");
+    offsets.push_back(sum / count);
+  }
+  double total = 0, pairs = 0;
+  for (std::size_t a = 0; a < offsets.size(); ++a)
+    for (std::size_t b = a + 1; b < offsets.size(); ++b) {
+      const double norms = offsets[a].norm() * offsets[b].norm();
+      total += norms > 0 ? offsets[a].dot(offsets[b]) / norms : 0.0;
+      pairs += 1;
+    }
+  return total / pairs;
 }
 
 }  // namespace suhmo::metrics

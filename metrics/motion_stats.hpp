@@ -44,4 +44,13 @@ struct Diversity {
 /// `real` should be real windows of the generated length.
 Diversity diversity(const std::vector<std::vector<TrackMatrix>>& groups, const std::vector<TrackMatrix>& real);
 
+/// Collapse across references: whether a generator moves every face the same way. A reference's
+/// offset is the mean, over its group's sequences (row 0 of each is the reference) and frames
+/// [from, to), of the aligned shape minus the aligned reference (align_shape onto `mean_shape`, so
+/// translation, scale and rotation do not count); the score is the mean cosine between the
+/// offsets of every pair of references. Real motion from different references scores about 0
+/// (their expressions change in unrelated directions); a generator that moves every face to one
+/// expression about 1. Throws std::invalid_argument for fewer than 2 groups or short sequences.
+double reference_collapse(const std::vector<std::vector<TrackMatrix>>& groups, const Eigen::RowVectorXd& mean_shape, int from, int to);
+
 }  // namespace suhmo::metrics

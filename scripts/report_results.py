@@ -137,22 +137,28 @@ P("## Face plausibility and kernel motion distance")
 P("")
 P("KMD_40 (x100, unbiased: the real-train floor is the honest gap between the splits' motion), the implausible share of "
   "generated frames at each horizon (real test frames: 0.05 by construction) and the largest implausible share of any "
-  "40-frame block of the 400-frame drift generations (docs/metrics.md). Protocol anchors are scored the same way.")
+  "40-frame block of the 400-frame drift generations (docs/metrics.md). Protocol anchors are scored the same way. "
+  "Collapse across references: the mean cosine between the drift references' shape offsets over frames 200-400 "
+  "(1: every face moves to the same expression; real windows of different tracks about 0; empty for evaluations "
+  "made before it existed).")
 P("")
-P("| Method | KMD_40 @40 | KMD_40 @80 | implausible @40 | implausible @80 | worst drift block implausible | largest drift-block FLD |")
-P("|---|---|---|---|---|---|---|")
+P("| Method | KMD_40 @40 | KMD_40 @80 | implausible @40 | implausible @80 | worst drift block implausible | largest drift-block FLD | collapse across references |")
+P("|---|---|---|---|---|---|---|---|")
 for name, _, lab in configs:
     if not results.get(name):
         continue
     worst = stats(values(name, lambda j: max(j["drift"]["implausible_share"]) if j["drift"]["implausible_share"] else None))
     fld = stats(values(name, lambda j: max(j["drift"]["fld"]) if j["drift"]["fld"] else None))
+    collapse = stats(values(name, lambda j: j["drift"].get("reference_collapse")))
     P(f"| {lab} | {cell(name, 40, 'KMD_40')} | {cell(name, 80, 'KMD_40')} | {cell(name, 40, 'implausible_share')} | "
-      f"{cell(name, 80, 'implausible_share')} | {fmt(worst)} | {fmt(fld)} |")
+      f"{cell(name, 80, 'implausible_share')} | {fmt(worst)} | {fmt(fld)} | {fmt(collapse)} |")
 if any_json:
+    real_collapse = fmt(stats([v for js in results.values() for j in js for v in [j["drift"].get("reference_collapse_real_train")]
+                               if v is not None]))
     for an in ("real-train", "static-reference"):
         vals = [fmt(stats([v for js in results.values() for j in js for v in [anchor_value(j, f, an, k)] if v is not None]))
                 for f, k in ((40, "KMD_40"), (80, "KMD_40"), (40, "implausible_share"), (80, "implausible_share"))]
-        P(f"| *{an} (anchor)* | " + " | ".join(vals) + " | | |")
+        P(f"| *{an} (anchor)* | " + " | ".join(vals) + " | | | " + (real_collapse if an == "real-train" else "") + " |")
 P("")
 
 # The quality bars of the model, checked per seed: every seed must pass, not only the mean.

@@ -4,12 +4,14 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include "metrics/features.hpp"
 #include "metrics/motion_map.hpp"
 #include "metrics/motion_stats.hpp"
 #include "metrics/pca.hpp"
+#include "metrics/plausibility.hpp"
 #include "metrics/suite.hpp"
 
 using namespace suhmo;
@@ -177,6 +179,46 @@ TEST_CASE("speeds, static share and motion spread", "[metrics]") {
   REQUIRE(d.generated == Approx(47.5 / s));
   REQUIRE(d.real == Approx(47.5 / 1.5 / s));  // pairs: (s,m) (s,m) (m,m)
   REQUIRE(d.ratio == Approx(1.5));
+}
+
+TEST_CASE("collapse across references: one shared expression scores 1, unrelated ones about 0", "[metrics]") {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  const TrackMatrix face = base_face();
+  const Eigen::RowVectorXd mean_shape = align_shape(face.row(0), face.row(0));  // its centred unit form
+  auto random_shape = [&](double size) {
+    Eigen::RowVectorXd d(kFrameDim);
+    for (int i = 0; i < kFrameDim; ++i) d[i] = size * n(rng);
+    return d;
+  };
+  // 12 references (a face each: base plus its own identity), 3 sequences of 60 frames from each
+  // that move from the reference to reference + offset, plus per-frame jitter and a head translation.
+  auto groups_with = [&](const std::function<Eigen::RowVectorXd(int)>& offset_of) {
+    std::vector<std::vector<TrackMatrix>> groups;
+    for (int r = 0; r < 12; ++r) {
+      const Eigen::RowVectorXd reference = face.row(0) + random_shape(2.0), offset = offset_of(r);
+      std::vector<TrackMatrix> g;
+      for (int s = 0; s < 3; ++s) {
+        TrackMatrix seq(60, kFrameDim);
+        seq.row(0) = reference;
+        for (int t = 1; t < 60; ++t) {
+          seq.row(t) = reference + std::min(1.0, t / 20.0) * offset + random_shape(0.2);
+          for (int p = 0; p < kNumLandmarks; ++p) seq(t, 2 * p) += 0.5 * t;
+        }
+        g.push_back(seq);
+      }
+      groups.push_back(g);
+    }
+    return groups;
+  };
+  const Eigen::RowVectorXd shared = random_shape(3.0);
+  const double alike = reference_collapse(groups_with([&](int) { return shared; }), mean_shape, 30, 60);
+  const double unrelated = reference_collapse(groups_with([&](int) { return random_shape(3.0); }), mean_shape, 30, 60);
+  INFO("shared offset " << alike << ", unrelated offsets " << unrelated);
+  CHECK(alike > 0.95);
+  CHECK(std::abs(unrelated) < 0.2);
+  CHECK_THROWS_AS(reference_collapse({groups_with([&](int) { return shared; })[0]}, mean_shape, 30, 60), std::invalid_argument);
+  CHECK_THROWS_AS(reference_collapse(groups_with([&](int) { return shared; }), mean_shape, 30, 61), std::invalid_argument);
 }
 
 TEST_CASE("suite on synthetic motion: same process low, static high", "[metrics]") {
