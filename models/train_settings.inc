@@ -19,9 +19,9 @@ SUHMO_SETTING(double, lambda_rec, 0, at_least(0), Fixed,
 SUHMO_SETTING(double, lambda_speed, 0, at_least(0), Fixed,
               "weight of the velocity moment-matching term: the mean and second moment of G's velocities along the data's "
               "principal directions are pulled to the data's (not in the paper; 0 = off)")
-// losses/velocity_moments.hpp, displacement_mean_matching: G moved every reference by one common
-// offset (measured: pairwise cosine 0.99 between references' mean displacements, docs/training.md),
-// which neither D nor the velocity term sees.
+// losses/velocity_moments.hpp, displacement_mean_matching: G moves every reference by one common
+// offset, which neither D nor the velocity term penalises. At weight 1 the term lowered the
+// implausible share on the validation split; the offset itself stays (docs/training.md).
 SUHMO_SETTING(double, lambda_offset, 0, at_least(0), Fixed,
               "weight of the batch-mean displacement term: the mean over the batch of G's displacements from the reference "
               "along the data's principal directions is pulled to zero, in units of the data's RMS displacement (against "

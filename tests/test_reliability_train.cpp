@@ -1,4 +1,4 @@
-// Fault tests of `suhmo train`: SIGKILL at random moments, SIGINT/SIGTERM, resumed runs
+// Fault tests of `suhmo train`: SIGKILL at random moments, SIGINT/SIGTERM/SIGHUP, resumed runs
 // that reproduce an uninterrupted one, and a full disk (simulated with a file-size limit).
 // Every run is a tiny model (--hidden 16 --batch 4 --pred-len 8) on 4 synthetic clips.
 #include <catch2/catch.hpp>
@@ -83,10 +83,10 @@ TEST_CASE("SIGKILL at random moments always leaves a loadable checkpoint, and --
   CHECK(loss_rows(run) == expected);
 }
 
-TEST_CASE("SIGINT and SIGTERM save a checkpoint and exit 128+signal; the run resumes to the same losses",
+TEST_CASE("SIGINT, SIGTERM and SIGHUP save a checkpoint and exit 128+signal; the run resumes to the same losses",
           "[reliability]") {
   const std::vector<std::string>& expected = reference_rows();
-  for (int sig : {SIGINT, SIGTERM}) {
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {  // SIGHUP: the terminal or ssh session closed
     DYNAMIC_SECTION("signal " << sig) {
       const fs::path run = temp_dir("stop_" + std::to_string(sig)) / "run";
       {
