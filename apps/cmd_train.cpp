@@ -424,7 +424,7 @@ std::unique_ptr<models::ModelTrainer> open_or_resume(TrainRun& run, models::Data
               m.adversarial ? "GAN" : "L2-only", m.delta ? ", delta-based" : "", m.joint_d ? "" : ", one-sample D",
               m.pair_g ? "" : ", one-sample G", m.hidden, run.train.batch, static_cast<long long>(run.train.iters),
               run.data.dir.c_str(), run.data_request.split.c_str(), run.data.origin.c_str());
-  if (parallel)
+  if (parallel && !models::is_variational(m.variant))  // a baseline trains as one process (make_trainer)
     std::printf("data-parallel on %d ranks: %d sequences each per step\n", parallel->size(), run.train.batch / parallel->size());
   if (!run.data.validation_identities.empty())
     std::printf("validation split: %zu of the identities (%s), %zu tracks, held out of training\n", run.data.validation_identities.size(),
