@@ -32,7 +32,7 @@ target_include_directories(fuzz_flags INTERFACE ${ROOT})
 target_link_libraries(fuzz_flags INTERFACE Eigen3::Eigen)
 
 # Precision-independent file-format code.
-add_library(fuzz_data OBJECT ${ROOT}/data/npy.cpp ${ROOT}/data/manifest.cpp ${ROOT}/io/atomic_file.cpp)
+add_library(fuzz_data OBJECT ${ROOT}/data/npy.cpp ${ROOT}/data/manifest.cpp ${ROOT}/io/atomic_file.cpp ${ROOT}/io/paths.cpp)
 target_link_libraries(fuzz_data PRIVATE fuzz_flags)
 
 # The float32 numeric library (checkpoints and the configs stored in them).
