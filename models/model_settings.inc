@@ -80,7 +80,8 @@ SUHMO_SETTING(bool, scaled_steps, false, unbounded(), Fixed,
 // open, a turned head). Real continuations return towards the person's mean, which one frame only
 // lets us estimate: per direction, the frame's coefficients shrunk by the identity/expression
 // spread ratio of the training tracks (models/shape_model.hpp, expression_share). References in a
-// rare expression otherwise keep it for the whole generation (measured, docs/training.md).
+// rare expression otherwise keep it for the whole generation; but on the validation split the
+// flag did not help (docs/training.md), so it is off in every preset.
 SUHMO_SETTING(bool, expected_shape_reversion, false, unbounded(), Fixed,
               "pose_expression: mean reversion pulls the expression towards the expected mean shape of the reference's "
               "person (the reference without its estimated momentary expression) instead of the reference itself (not in "
