@@ -101,6 +101,18 @@ const std::string& checkpoint_record(const nn::Checkpoint& c, const char* key) {
   return it->second;
 }
 
+void check_checkpoint_model(const nn::Checkpoint& c, const ModelConfig& model) {
+  if (c.kind != kCheckpointKind) throw nn::CheckpointError("checkpoint is a '" + c.kind + "', not a SUHMo model");
+  std::string config;
+  try {
+    config = ModelConfig::parse(c.config).to_text();
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(std::string("checkpoint: ") + e.what());
+  }
+  if (config != model.to_text())
+    throw nn::CheckpointError("checkpoint was written by a model with another configuration:\n" + c.config);
+}
+
 std::int64_t checkpoint_iteration_record(const nn::Checkpoint& c) {
   const std::string& text = checkpoint_record(c, "iteration");
   std::int64_t iteration = -1;

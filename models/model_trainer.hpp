@@ -89,6 +89,9 @@ void rng_from_text(std::mt19937_64& rng, const std::string& text);
 std::int64_t checkpoint_iteration_record(const nn::Checkpoint& c);
 /// The record `key` of a checkpoint's extra records (CheckpointError when missing).
 const std::string& checkpoint_record(const nn::Checkpoint& c, const char* key);
+/// Throws CheckpointError unless `c` is a suhmo model checkpoint of the configuration `model`
+/// (compared as parsed configurations: an older config_version has another text for the same model).
+void check_checkpoint_model(const nn::Checkpoint& c, const ModelConfig& model);
 
 }  // namespace models
 SUHMO_END

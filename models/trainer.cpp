@@ -371,17 +371,7 @@ nn::Checkpoint Trainer::checkpoint() const {
 }
 
 void Trainer::restore(const nn::Checkpoint& c) {
-  if (c.kind != kCheckpointKind) throw nn::CheckpointError("checkpoint is a '" + c.kind + "', not a SUHMo model");
-  // Compared as parsed configurations: a checkpoint of an older config_version has another text
-  // for the same model.
-  std::string config;
-  try {
-    config = ModelConfig::parse(c.config).to_text();
-  } catch (const std::invalid_argument& e) {
-    throw nn::CheckpointError(std::string("checkpoint: ") + e.what());
-  }
-  if (config != model_.to_text())
-    throw nn::CheckpointError("checkpoint was written by a model with another configuration:\n" + c.config);
+  check_checkpoint_model(c, model_);
   nn::Rng rng, data_rng;
   rng_from_text(rng, checkpoint_record(c, "rng"));
   rng_from_text(data_rng, checkpoint_record(c, "data_rng"));

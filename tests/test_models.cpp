@@ -275,21 +275,12 @@ TEST_CASE("L2 alone drives one sequence's error near zero", "[models]") {
   CHECK(last < 1e-3 * first);
 }
 
-namespace {
-models::TrainConfig tiny_training() {
-  models::TrainConfig t;
-  t.batch = 4;
-  t.seed = 9;
-  return t;
-}
-}  // namespace
-
 TEST_CASE("velocity modes: G moves only along the measured directions, which stay fixed", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     ModelConfig c = tiny(variant);
     c.spectral_norm_d = true;
     c.velocity_modes = 4;
-    models::Trainer trainer(c, tiny_training(), suhmo::testing::tiny_tracks());
+    models::Trainer trainer(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
     const Mat basis = trainer.generator().params().find("velocity_basis").value();
     REQUIRE(basis.rows() == 136);
     REQUIRE(basis.cols() == 4);
@@ -322,7 +313,7 @@ TEST_CASE("a tiny end-to-end run trains with finite losses and generates the rig
     ModelConfig c = tiny(variant);
     c.spectral_norm_d = true;
     c.pred_len = 8;
-    models::Trainer trainer(c, tiny_training(), suhmo::testing::tiny_tracks());
+    models::Trainer trainer(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
     for (int i = 0; i < 30; ++i) {
       models::StepStats s = trainer.step();
       REQUIRE(s.finite());
@@ -345,7 +336,7 @@ TEST_CASE("a resumed run gives the same losses as an uninterrupted one", "[model
   ModelConfig c = tiny(models::Variant::Rnn);
   c.spectral_norm_d = true;  // its u vectors are state that must survive the checkpoint
   for (int burn_in : {0, 6}) {
-    models::TrainConfig training = tiny_training();
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
     training.burn_in = burn_in;
     std::vector<double> straight, resumed;
     {
@@ -371,7 +362,7 @@ TEST_CASE("training with a burn-in stays finite and uses it in about its share o
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     ModelConfig c = tiny(variant);
     c.spectral_norm_d = true;
-    models::TrainConfig training = tiny_training();
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
     training.burn_in = 12;
     training.burn_in_share = 0.5;
     models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
@@ -400,7 +391,7 @@ TEST_CASE("start at rest changes only the first frame's velocity G is given", "[
   std::vector<Track> still = moving;
   for (Track& t : still) t.frames = t.frames.row(0).replicate(t.frames.rows(), 1);
   auto first_losses = [](const std::vector<Track>& tracks, bool at_rest) {
-    models::TrainConfig training = tiny_training();
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
     training.start_at_rest = at_rest;
     models::Trainer trainer(tiny(models::Variant::Rnn), training, tracks);
     std::vector<double> losses;
@@ -487,7 +478,7 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
       ModelConfig c = tiny(variant);
       c.spectral_norm_d = true;
       c.velocity_modes = modes;
-      models::TrainConfig training = tiny_training();
+      models::TrainConfig training = suhmo::testing::tiny_training_config();
       training.lambda_speed = 0.1;
       training.lambda_offset = modes == 4 ? 0.5 : 0.0;  // the batch-mean displacement term too
       training.burn_in = 6;
@@ -505,7 +496,7 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
   }
   // The batch-mean displacement term is part of G's loss: the same first step without it differs.
   auto first_g_loss = [](double lambda_offset) {
-    models::TrainConfig training = tiny_training();
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
     training.lambda_offset = lambda_offset;
     models::Trainer trainer(tiny(models::Variant::Rnn), training, suhmo::testing::tiny_tracks());
     return trainer.step().g_loss;
@@ -515,10 +506,10 @@ TEST_CASE("training with velocity moment matching stays finite and reports the t
 
 TEST_CASE("the weight average of G follows its recurrence, is checkpointed and is what generation loads", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
-  models::TrainConfig training = tiny_training();
+  models::TrainConfig training = suhmo::testing::tiny_training_config();
   training.ema_decay = 0.75;
   models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
-  models::Trainer plain(c, tiny_training(), suhmo::testing::tiny_tracks());
+  models::Trainer plain(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
   auto weights = [](models::Generator& g) {
     return Eigen::Map<const Eigen::Matrix<Real, Eigen::Dynamic, 1>>(g.params().values(), static_cast<Index>(g.params().size())).eval();
   };
@@ -556,9 +547,9 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
 
 TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
-  models::Trainer a(c, tiny_training(), suhmo::testing::tiny_tracks());
+  models::Trainer a(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
   c.hidden = 8;
-  models::Trainer b(c, tiny_training(), suhmo::testing::tiny_tracks());
+  models::Trainer b(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
   REQUIRE_THROWS_WITH(b.restore(a.checkpoint()), Catch::Contains("another configuration"));
 }
 

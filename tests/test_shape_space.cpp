@@ -35,12 +35,6 @@ ModelConfig tiny_pose_expression(models::Variant v) {
   return c;
 }
 
-models::TrainConfig tiny_training() {
-  models::TrainConfig t;
-  t.batch = 4;
-  t.seed = 9;
-  return t;
-}
 
 /// Residual of x (136) outside the linear span of {S, S⊥, E_k, E_k⊥, 1_x, 1_y}, relative to
 /// |x − centroid|: every e^s R(θ)(S + E c) + t lies in it (R S = cos θ S + sin θ S⊥, with
@@ -177,7 +171,7 @@ TEST_CASE("pose + expression step spread: the RMS per-frame step of each coordin
 
   ModelConfig c = tiny_pose_expression(models::Variant::Rnn);
   c.scaled_steps = true;
-  models::Trainer trainer(c, tiny_training(), tracks);
+  models::Trainer trainer(c, suhmo::testing::tiny_training_config(), tracks);
   const Mat set = trainer.generator().params().find("step_spread").value();
   CHECK(set.cols() == 4 + c.expression_modes);
   CHECK(set.minCoeff() > 0);
@@ -204,7 +198,7 @@ TEST_CASE("expected shape reversion: a still G settles on the reference without 
     ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
     config.mean_reversion = 0.1;
     config.expected_shape_reversion = expected;
-    models::Trainer trainer(config, tiny_training(), tracks);
+    models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
     // A head with zero weights steps by nothing: the state follows the mean reversion alone.
     ad::ParamStore& store = trainer.generator().params();
     for (std::size_t i = 0; i < store.params().size(); ++i)
@@ -238,7 +232,7 @@ TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape
     c.pred_len = 8;
     c.spectral_norm_d = true;
     const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
-    models::Trainer trainer(c, tiny_training(), tracks);
+    models::Trainer trainer(c, suhmo::testing::tiny_training_config(), tracks);
     for (int i = 0; i < 20; ++i) REQUIRE(trainer.step().finite());
     const Mat mean = trainer.generator().params().find("mean_shape").value();
     const Mat basis = trainer.generator().params().find("expression_basis").value();
@@ -378,7 +372,7 @@ TEST_CASE("the trainer augments real and generated sequences alike, in the D and
   ModelConfig c = tiny_pose_expression(models::Variant::Rnn);
   c.output_space = models::OutputSpace::Landmarks;
   for (double p : {0.0, 1.0, 0.5}) {
-    models::TrainConfig t = tiny_training();
+    models::TrainConfig t = suhmo::testing::tiny_training_config();
     t.batch = 8;
     t.d_augment = p;
     t.d_augment_noise = p > 0 ? 0.002 : 0.0;

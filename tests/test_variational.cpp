@@ -25,12 +25,6 @@ ModelConfig tiny_vae(models::Variant v) {
   return c;
 }
 
-models::TrainConfig tiny_vae_training() {
-  models::TrainConfig t;
-  t.batch = 4;
-  t.seed = 9;
-  return t;
-}
 
 /// A window of 2 history frames, the reference and `frames` frames (B,136) near a face.
 std::vector<Mat> window(int frames, int batch, std::mt19937_64& rng) {
@@ -127,7 +121,7 @@ TEST_CASE("each variational model over-fits four sequences", "[variational]") {
     c.hidden = 32;
     c.latent = 4;
     c.vae_layers = 1;
-    models::TrainConfig t = tiny_vae_training();
+    models::TrainConfig t = suhmo::testing::tiny_training_config();
     t.lr_g = 3e-3;
     t.beta1 = 0.9;
     models::VaeTrainer trainer(c, t, suhmo::testing::tiny_tracks());
@@ -158,16 +152,16 @@ TEST_CASE("a resumed variational run gives the same losses as an uninterrupted o
     ModelConfig c = tiny_vae(variant);
     std::vector<double> straight, resumed;
     {
-      models::VaeTrainer t(c, tiny_vae_training(), suhmo::testing::tiny_tracks());
+      models::VaeTrainer t(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
       for (int i = 0; i < 6; ++i) straight.push_back(t.step().g_loss);
     }
     std::string bytes;
     {
-      models::VaeTrainer t(c, tiny_vae_training(), suhmo::testing::tiny_tracks());
+      models::VaeTrainer t(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
       for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
       bytes = nn::serialize_checkpoint(t.checkpoint());
     }
-    models::VaeTrainer t(c, tiny_vae_training(), suhmo::testing::tiny_tracks());
+    models::VaeTrainer t(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
     t.restore(nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "memory"));
     REQUIRE(t.iteration() == 3);
     for (int i = 0; i < 3; ++i) resumed.push_back(t.step().g_loss);
@@ -181,7 +175,7 @@ TEST_CASE("a resumed variational run gives the same losses as an uninterrupted o
 TEST_CASE("the variational models generate beyond their training window", "[variational]") {
   for (auto variant : {models::Variant::Actor, models::Variant::HitDvae}) {
     ModelConfig c = tiny_vae(variant);
-    auto trainer = models::make_trainer(c, tiny_vae_training(), suhmo::testing::tiny_tracks());
+    auto trainer = models::make_trainer(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());
     for (int i = 0; i < 3; ++i) REQUIRE(trainer->step().finite());
     Eigen::RowVectorXd reference = suhmo::testing::tiny_tracks()[0].frames.row(0);
     models::AnimatorOptions o;
@@ -218,7 +212,7 @@ TEST_CASE("variational settings are validated", "[variational]") {
   c = tiny_vae(models::Variant::HitDvae);
   c.velocity_modes = 4;
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("velocity_modes"));
-  models::TrainConfig t = tiny_vae_training();
+  models::TrainConfig t = suhmo::testing::tiny_training_config();
   t.burn_in = 10;
   REQUIRE_THROWS_WITH(models::validate_for_vae(t), Catch::Contains("burn_in"));
   // The variant names round-trip through the config text.
