@@ -68,6 +68,10 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return !(c.output_space == OutputSpace::PoseExpression && c.velocity_modes > 0); }},
       {"scaled_steps", "needs output_space pose_expression (it scales the pose + expression step)",
        [](const ModelConfig& c) { return !c.scaled_steps || c.output_space == OutputSpace::PoseExpression; }},
+      {"bounded_state", "needs output_space pose_expression and expression_bound > 0 (it bounds the pose + expression state)",
+       [](const ModelConfig& c) {
+         return !c.bounded_state || (c.output_space == OutputSpace::PoseExpression && c.expression_bound > 0);
+       }},
       {"expected_shape_reversion", "needs output_space pose_expression and mean_reversion > 0 (it moves the reversion's target)",
        [](const ModelConfig& c) {
          return !c.expected_shape_reversion || (c.output_space == OutputSpace::PoseExpression && c.mean_reversion > 0);

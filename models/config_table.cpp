@@ -82,6 +82,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
         {"latent", "32"}, {"vae_layers", "2"}, {"kl_weight", "1e-05"}, {"chain_windows", "1"}};
     for (const auto& [key, value] : added) kv.emplace(key, value);
   }
+  // Texts before version 8 bound only the decoding of the pose + expression state.
+  if (version < 8 && kind == ConfigKind::Model) kv.emplace("bounded_state", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -202,6 +202,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     if (c.scaled_steps) step_spread_ = store.add("step_spread", 1, kPoseDim + c.expression_modes);
     if (c.expected_shape_reversion) expression_share_ = store.add("expression_share", 1, c.expression_modes);
     expression_bound_ = static_cast<Real>(c.expression_bound);
+    bounded_state_ = c.bounded_state;
   }
 }
 
@@ -266,7 +267,8 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
       const Eigen::RowVectorXd coefficients = expression_coefficients(shapes.row(b).cast<double>() - mean, basis);
       for (Index k = 0; k < K; ++k) {
         double moved = -share[k] * coefficients[k];
-        if (bound > 0) moved = unbound(std::clamp(moved, -0.9 * bound, 0.9 * bound), bound);
+        if (bound > 0) moved = std::clamp(moved, -0.9 * bound, 0.9 * bound);
+        if (bound > 0 && !bounded_state_) moved = unbound(moved, bound);
         target(b, kPoseDim + k) = Real(moved);
       }
     }
@@ -302,37 +304,41 @@ Var Generator::pose_state_of(Var x) {
   MatMap p = ad::tape().new_value(B, kPoseDim + K);
   for (Index b = 0; b < B; ++b) {
     const PoseExpression f = fit_pose_expression(x.val().row(b).cast<double>(), reference_shape_.val().row(b).cast<double>(), basis);
-    // The decoder bounds what it decodes (decode()); the fit gives the decoded values, so the
-    // state is their inverse image.
-    double scale = f.pose.log_scale, angle = f.pose.angle;
-    if (bound > 0) {
-      const double s0 = start_p_.val()(b, 0), a0 = start_p_.val()(b, 1);
-      scale = s0 + unbound(scale - s0, bound * pose_spread_.value()(0, 0));
-      angle = a0 + unbound(angle - a0, bound * pose_spread_.value()(0, 1));
-    }
+    // The fit gives decoded values. An unbounded state is their inverse image under the decoder's
+    // bound (decode()); a bounded state is the decoded values themselves, kept inside the bound.
+    const auto inside = [&](double y, double a) {
+      if (a <= 0) return y;
+      return bounded_state_ ? std::clamp(y, -0.999 * a, 0.999 * a) : unbound(y, a);
+    };
+    const double s0 = start_p_.val()(b, 0), a0 = start_p_.val()(b, 1);
+    const double scale = s0 + inside(f.pose.log_scale - s0, bound * pose_spread_.value()(0, 0));
+    const double angle = a0 + inside(f.pose.angle - a0, bound * pose_spread_.value()(0, 1));
     p.row(b).head(kPoseDim) << Real(scale), Real(angle), Real(f.pose.tx), Real(f.pose.ty);
-    for (Index k = 0; k < K; ++k) p(b, kPoseDim + k) = Real(bound > 0 ? unbound(f.coefficients[k], bound) : f.coefficients[k]);
+    for (Index k = 0; k < K; ++k) p(b, kPoseDim + k) = Real(inside(f.coefficients[k], bound));
   }
   return ad::tape().constant(p);
 }
 
+Var Generator::within_bound(Var p) const {
+  const Index K = expression_basis_.cols();
+  // Expression in units of its spread; scale and rotation within the same number of their
+  // within-track spreads of the reference's own (translation is left free).
+  std::vector<Var> parts;
+  for (Index j = 0; j < 2; ++j) {
+    Var start = ad::slice_cols(start_p_, j, 1);
+    Var deviation = ad::sub(ad::slice_cols(p, j, 1), start);
+    parts.push_back(ad::add(start, soft_bound(deviation, expression_bound_ * pose_spread_.value()(0, j))));
+  }
+  parts.push_back(ad::slice_cols(p, 2, 2));
+  parts.push_back(soft_bound(ad::slice_cols(p, kPoseDim, K), expression_bound_));
+  return ad::concat_cols(parts);
+}
+
 Var Generator::decode(Var p) const {
   const Index K = expression_basis_.cols();
+  if (expression_bound_ > 0 && !bounded_state_) p = within_bound(p);
   Var pose = ad::slice_cols(p, 0, kPoseDim);
   Var coefficients = ad::slice_cols(p, kPoseDim, K);
-  if (expression_bound_ > 0) {
-    // Expression in units of its spread; scale and rotation within the same number of their
-    // within-track spreads of the reference's own (translation is left free).
-    coefficients = soft_bound(coefficients, expression_bound_);
-    std::vector<Var> parts;
-    for (Index j = 0; j < 2; ++j) {
-      Var start = ad::slice_cols(start_p_, j, 1);
-      Var deviation = ad::sub(ad::slice_cols(pose, j, 1), start);
-      parts.push_back(ad::add(start, soft_bound(deviation, expression_bound_ * pose_spread_.value()(0, j))));
-    }
-    parts.push_back(ad::slice_cols(pose, 2, 2));
-    pose = ad::concat_cols(parts);
-  }
   // A constant copy: the basis is data, not a weight, so it must not receive a gradient.
   Var shape = ad::add(reference_shape_, ad::matmul_nt(coefficients, ad::tape().constant(expression_basis_.value())));
   return ad::similarity_transform(shape, pose);
@@ -345,6 +351,7 @@ Var Generator::next_frame(const ModelConfig& c, Var x, Var out, Var x0) {
   if (c.scaled_steps) out = ad::mul_rowvec(out, ad::tape().constant(step_spread_.value()));
   Var p = ad::add(previous, out);
   if (c.mean_reversion > 0) p = ad::sub(p, ad::scale(ad::sub(previous, target_p_), static_cast<Real>(c.mean_reversion)));
+  if (bounded_state_ && expression_bound_ > 0) p = within_bound(p);
   state_p_ = p;
   last_frame_ = decode(p);
   return last_frame_;

@@ -72,6 +72,12 @@ class Generator {
   /// The pose + expression state of the frame fed to step(): G's own state when x is the frame
   /// it decoded last, else (teacher forcing: a real frame) the state fitted to x, a constant.
   Var pose_state_of(Var x);
+  /// The state with the soft bound applied (ModelConfig::expression_bound): b tanh(c / b) of the
+  /// expression coefficients, and of the log-scale and rotation about the reference's in their
+  /// within-track spreads; translation unchanged.
+  Var within_bound(Var state) const;
+  /// The frame of a state: within_bound(state) decoded, or with ModelConfig::bounded_state the
+  /// state itself, which next_frame() has already bounded.
   Var decode(Var state) const;
 
   ad::Parameter velocity_basis_;    // (136, K), a constant of the model: it never gets a gradient
@@ -88,6 +94,7 @@ class Generator {
   Mat kept_p_, kept_start_p_, kept_target_p_, kept_reference_shape_, kept_last_frame_;
   bool output_kept_ = false;
   Real expression_bound_ = 0;  // ModelConfig::expression_bound
+  bool bounded_state_ = false;  // ModelConfig::bounded_state
 };
 
 /// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned

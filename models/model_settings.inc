@@ -70,6 +70,13 @@ SUHMO_SETTING(int, expression_modes, 16, closed(1, 64), Fixed,
 SUHMO_SETTING(double, expression_bound, 3, closed(0, 100), Fixed,
               "pose_expression: soft bound b of the coefficients (b tanh(c / b), in standard deviations) and of log-scale and "
               "rotation about the reference's (in within-track spreads); 0 = unbounded")
+// With the bound on the decoding only, G's state can run far past it, where the decoded face no
+// longer moves and every loss on the landmarks loses its gradient (sech² of the state): a bias of
+// G's steps then parks every face at the same corner of the bound, for good (measured,
+// docs/training.md). Bounded, the state is what is decoded, and a step back acts at once.
+SUHMO_SETTING(bool, bounded_state, false, unbounded(), Fixed,
+              "pose_expression: the soft bound acts on G's state at every step, so no part of the state lies beyond what is "
+              "decoded (false: only the decoding is bounded; not in the paper)")
 // The coordinates' real per-frame steps differ by two orders of magnitude (a translation of a
 // hundredth of the face against a tenth of an expression spread); in their own units one head
 // output scale fits every coordinate, and G's first steps are the data's size in each.

@@ -103,14 +103,16 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
   const models::ShapeModel shapes = models::estimate_shape_model(frames_of(suhmo::testing::tiny_tracks()), 3);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps;
-    // bounded with reversion to the expected shape.
-    for (int wiring = 0; wiring < 4; ++wiring) {
+    // bounded with reversion to the expected shape; a bounded state with mean reversion.
+    for (int wiring = 0; wiring < 5; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
       c.expression_bound = wiring == 1 ? 0.0 : 3.0;
       c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 ? 0.2 : 0.0;
       c.anchor_input = wiring == 1;
       c.scaled_steps = wiring == 2;
       c.expected_shape_reversion = wiring == 3;
+      c.bounded_state = wiring == 4;
+      if (wiring == 4) c.mean_reversion = 0.1;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
@@ -224,6 +226,66 @@ TEST_CASE("expected shape reversion: a still G settles on the reference without 
   ModelConfig still = tiny_pose_expression(models::Variant::Rnn);
   still.expected_shape_reversion = true;
   CHECK_THROWS_WITH(still.validate(), Catch::Contains("expected_shape_reversion"));
+}
+
+TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G steps back", "[models][shape]") {
+  const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
+  const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
+  // Frames until the first expression coefficient, pushed towards +bound for 100 frames, is
+  // below zero once the push is reversed; and the largest coefficient decoded meanwhile.
+  auto frames_to_return = [&](bool bounded, double& largest) {
+    ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
+    config.expression_bound = 1;
+    config.mean_reversion = 0.05;
+    config.bounded_state = bounded;
+    models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
+    // A head with zero weights and one bias steps the first coefficient by a constant.
+    ad::ParamStore& store = trainer.generator().params();
+    ad::Parameter push;
+    for (std::size_t i = 0; i < store.params().size(); ++i) {
+      const std::string& name = store.params()[i].name;
+      if (name.rfind("head", 0) != 0) continue;
+      store.param(i).value().setZero();
+      if (name.size() > 5 && name.compare(name.size() - 5, 5, ".bias") == 0) push = store.param(i);
+    }
+    REQUIRE(push.defined());
+    REQUIRE(push.cols() == 4 + config.expression_modes);
+    const Mat mean = store.find("mean_shape").value();
+    const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
+    const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
+    models::AnimatorOptions o;
+    o.samples = 1;
+    models::FaceAnimator animator(trainer.generator(), o);
+    animator.reset(reference);
+    largest = 0;
+    for (int t = 0; t < 200; ++t) {
+      push.value()(0, 4) = Real(t < 100 ? 0.5 : -0.5);
+      const Eigen::RowVectorXd frame = animator.next().row(0);
+      const double c = models::fit_pose_expression(frame, own, basis).coefficients[0];
+      largest = std::max(largest, std::abs(c));
+      if (t >= 100 && c < 0) return t - 99;
+    }
+    return 1000;
+  };
+  double largest_unbounded = 0, largest_bounded = 0;
+  const int unbounded = frames_to_return(false, largest_unbounded);
+  const int bounded = frames_to_return(true, largest_bounded);
+  INFO("frames back: unbounded state " << unbounded << ", bounded state " << bounded);
+  // Unbounded, the state ran to about 0.5 / 0.05 = 10 bounds deep and needs ln 2 / 0.05 = 14 frames.
+  CHECK(unbounded > 10);
+  CHECK(bounded <= 3);
+  CHECK(largest_unbounded > 0.99);  // both reached the bound
+  // Bounded, the push settles where q = tanh(0.95 q + 0.5): at 0.87, inside the bound.
+  CHECK(largest_bounded > 0.85);
+  CHECK(largest_bounded < 0.9);
+
+  ModelConfig landmarks = suhmo::testing::tiny_model_config(models::Variant::Rnn);
+  landmarks.bounded_state = true;
+  CHECK_THROWS_WITH(landmarks.validate(), Catch::Contains("bounded_state"));
+  ModelConfig unbounded_expression = tiny_pose_expression(models::Variant::Rnn);
+  unbounded_expression.expression_bound = 0;
+  unbounded_expression.bounded_state = true;
+  CHECK_THROWS_WITH(unbounded_expression.validate(), Catch::Contains("bounded_state"));
 }
 
 TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
