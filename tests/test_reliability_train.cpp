@@ -238,11 +238,13 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(gan.expression_bound == 1.0);
   CHECK(gan.expression_modes == 8);
   CHECK(gan.scaled_steps);
+  CHECK(gan.bounded_state);
   CHECK(gan.velocity_modes == 0);  // the pose + expression step replaces the velocity
   CHECK(gan_training.keep_every == 500);
   const auto [landmarks, landmarks_training] = configuration("landmarks", {"--output-space", "landmarks"});
   CHECK(landmarks.velocity_modes == 24);
   CHECK_FALSE(landmarks.scaled_steps);
+  CHECK_FALSE(landmarks.bounded_state);
   CHECK(landmarks.expression_bound == models::ModelConfig{}.expression_bound);
   CHECK(gan_training.ema_decay == 0.0);
   CHECK(gan.discriminator_variant() == models::Variant::Rnn);
@@ -260,6 +262,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(delta.velocity_modes == 0);
   CHECK(delta.output_space == models::OutputSpace::Landmarks);
   CHECK_FALSE(delta.scaled_steps);
+  CHECK_FALSE(delta.bounded_state);
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
   const auto [actor, actor_training] = configuration("actor", {"--variant", "actor", "--embed", "8", "--latent", "4", "--vae-layers", "1"});
   CHECK(actor.output_space == models::OutputSpace::Landmarks);
