@@ -90,7 +90,7 @@ const std::vector<Preset>& presets() {
         {"output_space", "pose_expression"}, {"expression_modes", "8"}, {"expression_bound", "1"}, {"bounded_state", "1"}, {"scaled_steps", "1"},
         {"velocity_modes", "24"},
         {"mean_reversion", "0.05"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
-        {"lambda_speed", "3"}, {"lambda_offset", "1"}, {"keep_every", "500"}}},
+        {"lambda_speed", "3"}, {"lambda_offset", "10"}, {"keep_every", "500"}}},
       {"paper",
        "the paper's setting (section 4.1)",
        {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},

@@ -231,7 +231,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   };
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
-  CHECK(gan_training.lambda_offset == 1.0);
+  CHECK(gan_training.lambda_offset == 10.0);
   CHECK_FALSE(gan.expected_shape_reversion);
   CHECK(gan.mean_reversion == 0.05);
   CHECK(gan.output_space == models::OutputSpace::PoseExpression);
