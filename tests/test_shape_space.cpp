@@ -274,7 +274,7 @@ TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G s
   // Unbounded, the state ran to about 0.5 / 0.05 = 10 bounds deep and needs ln 2 / 0.05 = 14 frames.
   CHECK(unbounded > 10);
   CHECK(bounded <= 3);
-  CHECK(largest_unbounded > 0.99);  // both reached the bound
+  CHECK(largest_unbounded > 0.99);  // the unbounded state decodes at the bound
   // Bounded, the push settles where q = tanh(0.95 q + 0.5): at 0.87, inside the bound.
   CHECK(largest_bounded > 0.85);
   CHECK(largest_bounded < 0.9);
