@@ -97,7 +97,7 @@ P(f"- Data: `{data_shown}` (real 68-point landmark tracks; train split for train
   "replaced by this one.")
 P(f"- Training budget: {settings.get('budget')} s of training per run (`suhmo train --time-budget`, wall clock, "
   f"1 thread per run, {settings.get('jobs')} run(s) at a time), `--preset cpu` as of the commit below (its "
-  f"values: `suhmo train --help` and docs/training.md; the Delta-based baseline is in landmark space, the others in the "
+  f"values: `suhmo train --help` and docs/training.md; the Delta-based baseline, ACTOR and HiT-DVAE are in landmark space, the others in the "
   f"pose + expression space), seeds 1..{settings.get('seeds')}. Total wall time {wall_total} min{sittings}.")
 if settings.get("select", "0") == "1":
     P("- Model selection: each run is scored with the snapshot `suhmo train` selected on its validation split (whole "
@@ -208,11 +208,16 @@ P("## Table 1: model comparison (metrics over the last 40 generated frames)")
 P("")
 P("| Method | FMD_40 @40 | FLD @40 | t-FMD_40 @40 | FMD_40 @80 | FLD @80 | t-FMD_40 @80 |")
 P("|---|---|---|---|---|---|---|")
-P("| HiT-DVAE | one seed, current protocol: docs/baselines.md | | | | | |")
-P("| ACTOR | one seed, current protocol: docs/baselines.md | | | | | |")
-for name in ["delta", "l2only", "rnn", "transformer"]:
+# The variational baselines train with the same protocol when their configurations ran; a runs folder
+# without them (one made before they were added, or --only without them) points to their one-seed rows.
+VARIATIONAL = [("hitdvae", "HiT-DVAE"), ("actor", "ACTOR")]
+for name in [n for n, _ in VARIATIONAL] + ["delta", "l2only", "rnn", "transformer"]:
+    lab = label.get(name, dict(VARIATIONAL).get(name, name))
+    if name in dict(VARIATIONAL) and not results.get(name):
+        P(f"| {lab} | no runs here; one seed, current protocol: docs/baselines.md | | | | | |")
+        continue
     cells = [cell(name, f, k) for f in (40, 80) for k in ("FMD_40", "FLD", "t-FMD_40")]
-    P(f"| {label[name]} | " + " | ".join(cells) + " |")
+    P(f"| {lab} | " + " | ".join(cells) + " |")
 P("")
 P("Motion statistics of the same runs (speed ratio: generated / real mean landmark speed, 1 = real; static share: "
   "generated sequences slower than 10 % of the real median; diversity: mean pairwise distance between samples of one "
@@ -376,6 +381,24 @@ for name in ("rnn", "transformer"):
     if first and last:
         P(f"- Drift, {label[name]}: FLD {first[0]:.2f} in the first 40-frame block, {last[0]:.2f} in the last "
           f"(paper: very little drift).")
+# The paper's Table 1 against the variational baselines, and its reading of them: both nearly static,
+# HiT-DVAE drifting after 40 frames. Only for baselines with runs here.
+for name, lab in VARIATIONAL:
+    if not results.get(name):
+        continue
+    lab = label.get(name, lab)
+    claim(f"SUHMo-RNN has better dynamics than {lab}", "rnn", name, 40, "FMD_40")
+    claim(f"SUHMo-Transformer has better dynamics than {lab}", "transformer", name, 40, "FMD_40")
+    speed = stats(values(name, score(40, "speed_ratio")))
+    still = stats(values(name, score(40, "static_share")))
+    if speed and still:
+        P(f"- {lab} moves at {speed[0]:.2f} of the real speed with a static share of {still[0]:.2f} at 40 frames "
+          "(paper: nearly static).")
+    first = stats(values(name, lambda j: j["drift"]["fld"][0]))
+    last = stats(values(name, lambda j: j["drift"]["fld"][-1]))
+    if first and last:
+        P(f"- Drift, {lab}: FLD {first[0]:.2f} in the first 40-frame block, {last[0]:.2f} in the last "
+          f"(paper: {'drifts after 40 frames' if name == 'hitdvae' else 'no drift'}).")
 P("")
 P("## Caveats that apply to every number above")
 P("")
@@ -393,7 +416,13 @@ P("- FLD scores single frames: here it measures how much a model deforms the ref
 P(f"- Standard deviations over {settings.get('seeds')} seed(s) are crude; differences inside them are reported as "
   "inconclusive (with one seed there is no standard deviation at all).")
 P("- The time budget is wall clock: on a machine shared with other jobs, runs get fewer iterations.")
-P("- HiT-DVAE and ACTOR are not in `scripts/reproduce.sh` yet; their one-seed rows are in docs/baselines.md.")
+missing = [lab for name, lab in VARIATIONAL if not results.get(name)]
+if missing:
+    P(f"- {' and '.join(missing)}: no runs in this folder (`scripts/reproduce.sh --only actor,hitdvae` adds them); "
+      "their one-seed rows are in docs/baselines.md.")
+else:
+    P("- HiT-DVAE and ACTOR train on their VAE objective (docs/baselines.md) under the same time budget, preset and "
+      "selection rule as SUHMo; an iteration costs them a different time, so they reach different iterations (table above).")
 P("")
 P("NOTES_PLACEHOLDER")
 print("\n".join(out))

@@ -7,14 +7,14 @@
 #   scripts/reproduce.sh [--quick] [--budget SECONDS_PER_RUN] [--seeds N] [--jobs J]
 #                        [--runs DIR] [--bin SUHMO] [--data DIR] [--report-only] [--fresh]
 #
-#   full (default)  10 configurations x 3 seeds, 400 s per run, 2 runs at a time with 1 thread
-#                   each: 30 x 400 / 2 = 100 min of training + ~10 min of evaluation on 2 cores.
+#   full (default)  12 configurations x 3 seeds, 400 s per run, 2 runs at a time with 1 thread
+#                   each: 36 x 400 / 2 = 120 min of training + ~12 min of evaluation on 2 cores.
 #   --quick         20 s per run, 1 seed, 1 run at a time, reduced evaluation (3 samples, drift
 #                   on 4 references; all 105 test windows, since FMD_40 from fewer windows cannot
 #                   even tell static from real motion): about 5 minutes. The numbers are a smoke
 #                   test of the pipeline, not a reproduction.
 #   --only A,B      train and evaluate only these configurations (names from CONFIGS below, e.g.
-#                   rnn,transformer,delta,l2only); the report covers every configuration with results.
+#                   rnn,transformer,actor,hitdvae,delta,l2only); the report covers every configuration with results.
 #   --report-only   rewrite docs/results.md from the JSON files already in --runs.
 #   --no-select     score every run's last checkpoint (default: the snapshot `suhmo train`
 #                   selected on its validation split, RUN/best, when the run kept snapshots)
@@ -78,6 +78,8 @@ fi
 CONFIGS=(
   "rnn|--variant rnn|SUHMo-RNN"
   "transformer|--variant transformer|SUHMo-Transformer"
+  "actor|--variant actor|ACTOR"
+  "hitdvae|--variant hitdvae|HiT-DVAE"
   "delta|--variant rnn --delta|Delta-based"
   "l2only|--variant rnn --adversarial=false|L2-only"
   "rnn-nomultiscale|--variant rnn --windows full|SUHMo-RNN w/o multi-scale"
