@@ -269,6 +269,74 @@ def adam_lstm():
     fx.write()
 
 
+def transformer_layer(name, decoder, causal):
+    """One post-norm Transformer layer, nhead 1, ReLU, dropout 0, batch_first: nn.TransformerEncoderLayer
+    (self-attention, causal or not) or nn.TransformerDecoderLayer (non-causal self-attention, then
+    cross-attention to a memory of M = 3 tokens per sequence, as ACTOR's decoder). Batch 2, T 5, d 6,
+    feed-forward 8."""
+    torch.manual_seed(42)
+    fx = Fixture(name)
+    B, T, M, d, ff = 2, 5, 3, 6, 8
+    kind = nn.TransformerDecoderLayer if decoder else nn.TransformerEncoderLayer
+    layer = kind(d, 1, dim_feedforward=ff, dropout=0.0, activation="relu", batch_first=True, norm_first=False)
+    layer.train()  # dropout is 0; training mode keeps PyTorch off its inference fast path
+    randomise_(layer)
+    x = leaf(torch.randn(B, T, d))
+    mask = causal_mask(T) if causal else None
+    if decoder:
+        memory = leaf(torch.randn(B, M, d))
+        out = layer(x, memory, tgt_mask=mask)
+    else:
+        out = layer(x, src_mask=mask)
+    add_params(fx, layer)
+    fx.add("x", x)
+    if decoder:
+        fx.add("memory", memory)
+    fx.add("out", out)
+    loss = vjp_loss(fx, out)
+    loss.backward()
+    fx.add("loss", loss)
+    param_grads(fx, layer)
+    fx.add_grads([("x", x)] + ([("memory", memory)] if decoder else []))
+    fx.write()
+
+
+def variational():
+    """The Gaussian ops of the variational models, each with its own loss, on (3, 4) inputs:
+    sample: z = mu + exp(logvar / 2) * eps, loss sum(z * R);
+    kl_std: KL(N(mu, e^logvar) || N(0, 1)) summed over columns, averaged over rows, times a random R;
+    kl_diag: KL(N(mu_q, e^lq) || N(mu_p, e^lp)), the same reduction, times a random R.
+    The KLs are torch.distributions.kl_divergence, not the closed form the engine implements."""
+    from torch.distributions import Normal, kl_divergence
+
+    torch.manual_seed(42)
+    fx = Fixture("variational")
+    R_, C_ = 3, 4
+    mu, logvar, eps = torch.randn(R_, C_), 0.7 * torch.randn(R_, C_), torch.randn(R_, C_)
+    mu_p, logvar_p = torch.randn(R_, C_), 0.7 * torch.randn(R_, C_)
+    for n, t in (("mu", mu), ("logvar", logvar), ("eps", eps), ("mu_p", mu_p), ("logvar_p", logvar_p)):
+        fx.add(n, t)
+
+    def normal(m, lv):
+        return Normal(m, torch.exp(0.5 * lv))
+
+    def one(tag, fn, names):
+        inputs = [leaf(t) for t in names.values()]
+        out = fn(*inputs)
+        fx.add(tag + ".out", out)
+        loss = vjp_loss(fx, out, tag + ".R")
+        fx.add(tag + ".loss", loss)
+        for n, g in zip(names, torch.autograd.grad(loss, inputs)):
+            fx.add(f"{tag}.grad.{n}", g)
+
+    one("sample", lambda m, lv, e: m + torch.exp(0.5 * lv) * e, {"mu": mu, "logvar": logvar, "eps": eps})
+    std = Normal(torch.zeros(R_, C_), torch.ones(R_, C_))
+    one("kl_std", lambda m, lv: kl_divergence(normal(m, lv), std).sum(-1).mean(), {"mu": mu, "logvar": logvar})
+    one("kl_diag", lambda mq, lq, mp, lp: kl_divergence(normal(mq, lq), normal(mp, lp)).sum(-1).mean(),
+        {"mu": mu, "logvar": logvar, "mu_p": mu_p, "logvar_p": logvar_p})
+    fx.write()
+
+
 def main():
     torch.set_default_dtype(torch.float64)
     print(f"torch {torch.__version__}, python {sys.version.split()[0]}")
@@ -279,6 +347,10 @@ def main():
     attention("attention_cross", cross=True)
     hinge()
     adam_lstm()
+    transformer_layer("transformer_encoder", decoder=False, causal=False)
+    transformer_layer("transformer_encoder_causal", decoder=False, causal=True)
+    transformer_layer("transformer_decoder", decoder=True, causal=False)
+    variational()
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@
 #include "nn/linear.hpp"
 #include "nn/lstm.hpp"
 #include "nn/optim.hpp"
+#include "nn/transformer_layer.hpp"
 #include "tests/temp_dir.hpp"
 
 using namespace suhmo;
@@ -328,4 +329,101 @@ TEST_CASE("PyTorch parity: 5 Adam steps on LSTM + Linear under MSE", "[parity][a
   }
   check_tensor("adam_lstm", "losses", losses, g["losses"]);
   for (const ParamInfo& p : s.params()) check_tensor("adam_lstm", "final." + p.name, s.find(p.name).value(), g["final." + p.name]);
+}
+
+namespace {
+
+/// PyTorch's parameter names of nn.TransformerEncoderLayer / nn.TransformerDecoderLayer -> the
+/// engine's (nn/transformer_layer.hpp) inside a layer called "layer". PyTorch numbers its norms
+/// by position (the decoder's norm2 is the cross-attention's), the engine names them by role.
+std::vector<std::pair<std::string, std::string>> transformer_names(bool decoder) {
+  std::vector<std::pair<std::string, std::string>> names;
+  std::vector<std::pair<std::string, std::string>> modules = {{"self_attn.", "layer.self_attn."}};
+  if (decoder) modules.push_back({"multihead_attn.", "layer.cross_attn."});
+  for (const auto& [torch_name, ours] : modules)
+    for (const char* p : {"in_proj_weight", "in_proj_bias", "out_proj.weight", "out_proj.bias"}) names.push_back({torch_name + p, ours + p});
+  std::vector<std::pair<std::string, std::string>> rest = {{"linear1.", "layer.ff.0."}, {"linear2.", "layer.ff.2."}, {"norm1.", "layer.norm_self."}};
+  if (decoder) {
+    rest.push_back({"norm2.", "layer.norm_cross."});
+    rest.push_back({"norm3.", "layer.norm_ff."});
+  } else {
+    rest.push_back({"norm2.", "layer.norm_ff."});
+  }
+  for (const auto& [torch_name, ours] : rest)
+    for (const char* p : {"weight", "bias"}) names.push_back({torch_name + p, ours + p});
+  return names;
+}
+
+/// One Transformer layer (B 2, T 5, d 6, feed-forward 8; decoder memory of 3 tokens) against
+/// the fixture; with `causal`, also one step at a time through decode() and its key/value cache.
+void transformer_parity(const std::string& fixture, bool decoder, bool causal) {
+  Fresh fresh;
+  const Golden g(fixture);
+  const Index B = 2, T = 5, d = 6, ff = 8;
+  ParamStore s;
+  nn::Rng rng(0);
+  nn::TransformerLayer layer(s, "layer", d, ff, decoder, rng);
+  const auto names = transformer_names(decoder);
+  REQUIRE(names.size() == s.params().size());  // every parameter of the layer comes from PyTorch
+  for (const auto& [torch_name, ours] : names) load(s, ours, g[torch_name]);
+  Var x = tape().variable(g["x"]);
+  Var memory = decoder ? tape().variable(g["memory"]) : Var();
+  Var out = layer(x, B, causal, memory);
+  Var loss = vjp_loss(out, g["R"]);
+  tape().backward(loss);
+  check_tensor(fixture, "out", out.val(), g["out"]);
+  check_tensor(fixture, "loss", loss.val(), g["loss"]);
+  for (const auto& [torch_name, ours] : names) check_tensor(fixture, "grad." + torch_name, s.find(ours).grad(), g["grad." + torch_name]);
+  check_tensor(fixture, "grad.x", x.grad(), g["grad.x"]);
+  if (decoder) check_tensor(fixture, "grad.memory", memory.grad(), g["grad.memory"]);
+  if (causal) {
+    // Step-wise generation gives the same outputs as the whole causal sequence.
+    tape().clear();
+    ad::NoGrad no_grad;
+    nn::KVCache cache;
+    Mat stepped(B * T, d);
+    for (Index t = 0; t < T; ++t) {
+      Mat x_t(B, d);
+      for (Index b = 0; b < B; ++b) x_t.row(b) = g["x"].row(b * T + t);
+      Mat y_t = layer.decode(tape().constant(x_t), cache).val();
+      for (Index b = 0; b < B; ++b) stepped.row(b * T + t) = y_t.row(b);
+    }
+    check_tensor(fixture, "decode (step-wise)", stepped, g["out"]);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("PyTorch parity: Transformer encoder layer", "[parity][variational]") {
+  transformer_parity("transformer_encoder", false, false);
+}
+
+TEST_CASE("PyTorch parity: causal Transformer encoder layer and its step-wise decoding", "[parity][variational]") {
+  transformer_parity("transformer_encoder_causal", false, true);
+}
+
+TEST_CASE("PyTorch parity: Transformer decoder layer (cross-attention to 3 memory tokens)", "[parity][variational]") {
+  transformer_parity("transformer_decoder", true, false);
+}
+
+TEST_CASE("PyTorch parity: Gaussian sample and KL divergences", "[parity][variational]") {
+  Fresh fresh;
+  const Golden g("variational");
+  // Each op on its own tape with its own random R; the records are named <op>.out, <op>.grad.<input>.
+  auto run = [&](const std::string& tag, const std::vector<std::string>& inputs, auto op) {
+    tape().clear();
+    std::vector<Var> vars;
+    for (const std::string& n : inputs) vars.push_back(tape().variable(g[n]));
+    Var out = op(vars);
+    Var loss = vjp_loss(out, g[tag + ".R"]);
+    tape().backward(loss);
+    check_tensor("variational", tag + ".out", out.val(), g[tag + ".out"]);
+    check_tensor("variational", tag + ".loss", loss.val(), g[tag + ".loss"]);
+    for (std::size_t i = 0; i < inputs.size(); ++i)
+      check_tensor("variational", tag + ".grad." + inputs[i], vars[i].grad(), g[tag + ".grad." + inputs[i]]);
+  };
+  run("sample", {"mu", "logvar", "eps"}, [](const std::vector<Var>& v) { return gaussian_sample(v[0], v[1], v[2]); });
+  run("kl_std", {"mu", "logvar"}, [](const std::vector<Var>& v) { return kl_standard_normal(v[0], v[1]); });
+  run("kl_diag", {"mu", "logvar", "mu_p", "logvar_p"},
+      [](const std::vector<Var>& v) { return kl_diag_gaussians(v[0], v[1], v[2], v[3]); });
 }
