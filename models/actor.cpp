@@ -65,7 +65,7 @@ Var ActorGenerator::decode(Var z, Var x0) {
   return ad::add(repeated(x0, L), ad::scale(offsets, Real(1) / offset_scale_));
 }
 
-VariationalGenerator::Reconstruction ActorGenerator::reconstruct(const std::vector<Var>& window, nn::Rng& noise) {
+VariationalGenerator::Reconstruction ActorGenerator::reconstruct(const std::vector<Var>& window, nn::Rng* noise) {
   const Index L = static_cast<Index>(window.size()) - 3;
   SUHMO_CHECK_SHAPE(L == config_.pred_len, "ActorGenerator::reconstruct",
                     "needs 2 history frames, the reference and pred_len = " + std::to_string(config_.pred_len) + " frames, got " +
@@ -81,7 +81,7 @@ VariationalGenerator::Reconstruction ActorGenerator::reconstruct(const std::vect
   for (nn::TransformerLayer& layer : encoder_) h = layer(h, B, false);
   last_mu_ = to_mu_(step_of_each(h, B, T, 0));
   last_logvar_ = to_logvar_(step_of_each(h, B, T, 1));
-  Var z = ad::gaussian_sample(last_mu_, last_logvar_, standard_normal_noise(B, config_.latent, noise));
+  Var z = ad::gaussian_sample(last_mu_, last_logvar_, posterior_noise(B, config_.latent, noise));
   Var decoded = decode(z, x0);
   Reconstruction r;
   for (Index t = 0; t < L; ++t) r.frames.push_back(ad::slice_rows(decoded, t * B, B));

@@ -49,7 +49,7 @@ Var HitDvaeGenerator::trunk_input(Var x, Var v, Var z_prev) {
   return embed_trunk_(ad::concat_cols({x, ad::scale(v, velocity_scale_), z_prev}));
 }
 
-VariationalGenerator::Reconstruction HitDvaeGenerator::reconstruct(const std::vector<Var>& window, nn::Rng& noise) {
+VariationalGenerator::Reconstruction HitDvaeGenerator::reconstruct(const std::vector<Var>& window, nn::Rng* noise) {
   const Index L = static_cast<Index>(window.size()) - 3;
   SUHMO_CHECK_SHAPE(L >= 1 && L <= config_.pred_len, "HitDvaeGenerator::reconstruct",
                     "needs 2 history frames, the reference and 1..pred_len = " + std::to_string(config_.pred_len) + " frames, got " +
@@ -66,9 +66,9 @@ VariationalGenerator::Reconstruction HitDvaeGenerator::reconstruct(const std::ve
   for (nn::TransformerLayer& layer : posterior_layers_) p = layer(p, B, false);
   Var e = ad::slice_rows(batch_to_time_major(p, B, L + 1), B, L * B);
   Gaussian q1 = split(posterior1_(e));
-  Var z1 = ad::gaussian_sample(q1.mu, q1.logvar, standard_normal_noise(L * B, K, noise));
+  Var z1 = ad::gaussian_sample(q1.mu, q1.logvar, posterior_noise(L * B, K, noise));
   Gaussian q2 = split(posterior2_(ad::concat_cols({e, z1})));
-  Var z2 = ad::gaussian_sample(q2.mu, q2.logvar, standard_normal_noise(L * B, K, noise));
+  Var z2 = ad::gaussian_sample(q2.mu, q2.logvar, posterior_noise(L * B, K, noise));
 
   // Trunk over steps 1..L, step t fed frame t-1 and z_{t-1} (z_0 = 0): causal.
   Var z = ad::concat_cols({z1, z2});

@@ -31,7 +31,7 @@ class HitDvaeGenerator final : public VariationalGenerator {
  public:
   HitDvaeGenerator(const ModelConfig& config, nn::Rng& rng);
 
-  Reconstruction reconstruct(const std::vector<Var>& window, nn::Rng& noise) override;
+  Reconstruction reconstruct(const std::vector<Var>& window, nn::Rng* noise) override;
 
   void begin(Var x0, Var v0) override;
   Var step(Var x, Var v) override;

@@ -48,7 +48,7 @@ std::vector<Var> VaeTrainer::draw_batch() {
   return positions;
 }
 
-VaeTrainer::Loss VaeTrainer::loss(const std::vector<Var>& window, nn::Rng& noise) {
+VaeTrainer::Loss VaeTrainer::loss(const std::vector<Var>& window, nn::Rng* noise) {
   VariationalGenerator::Reconstruction r = model_net_->reconstruct(window, noise);
   // Features of frames 1..L: the velocity of frame 1 is taken from the (real) reference frame.
   std::vector<Var> fake(window.begin() + 1, window.begin() + 3);
@@ -67,7 +67,7 @@ StepStats VaeTrainer::step() {
     ad::ConstantOperandScope constant_weights({model_net_->params().value_span()});
     std::vector<Var> window = draw_batch();
     model_net_->params().zero_grad();
-    Loss l = loss(window, rng_);
+    Loss l = loss(window, &rng_);
     ad::tape().backward(l.total);
     stats.g_loss = l.total.val()(0, 0);
     stats.g_reconstruction = l.reconstruction.val()(0, 0);

@@ -39,10 +39,11 @@ class VaeTrainer final : public ModelTrainer {
 
   /// The reconstruction (L2) and KL of a batch of windows (2 history frames, the reference,
   /// pred_len frames, each (B,136)), on the tape: the loss of a step, for tests and step().
+  /// Without `noise` (nullptr) the latents are the posterior means (VariationalGenerator::reconstruct).
   struct Loss {
     Var reconstruction, kl, total;
   };
-  Loss loss(const std::vector<Var>& window, nn::Rng& noise);
+  Loss loss(const std::vector<Var>& window, nn::Rng* noise);
 
  private:
   std::vector<Var> draw_batch();

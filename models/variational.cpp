@@ -14,6 +14,13 @@ Var standard_normal_noise(Index rows, Index cols, nn::Rng& rng) {
   return ad::tape().constant(eps);
 }
 
+Var posterior_noise(Index rows, Index cols, nn::Rng* rng) {
+  if (rng != nullptr) return standard_normal_noise(rows, cols, *rng);
+  MatMap zeros = ad::tape().new_value(rows, cols);
+  zeros.setZero();
+  return ad::tape().constant(zeros);
+}
+
 namespace {
 Var reorder(Var x, Index batch, Index steps, bool to_batch_major) {
   SUHMO_CHECK_SHAPE(x.rows() == batch * steps, "time_to_batch_major", ad::shape_str(x) + " is not " + std::to_string(batch) +

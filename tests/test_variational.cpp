@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "autograd/ops.hpp"
+#include "models/actor.hpp"
 #include "models/animator.hpp"
 #include "models/vae_trainer.hpp"
 #include "nn/checkpoint.hpp"
@@ -103,47 +104,90 @@ TEST_CASE("both variational models pass the gradient check", "[gradcheck][variat
     std::vector<Mat> in = window(c.pred_len, 2, data_rng);
     test::check_module(models::to_string(variant), g->params(), in, [&](const std::vector<Var>& x) {
       nn::Rng noise(11);  // the same noise on every evaluation
-      models::VariationalGenerator::Reconstruction r = vae.reconstruct(x, noise);
+      models::VariationalGenerator::Reconstruction r = vae.reconstruct(x, &noise);
       Var frames = concat_rows(r.frames);
       return concat_cols({reshape(frames, 1, frames.size()), r.kl});
     }, 250);
   }
 }
 
+TEST_CASE("without noise a reconstruction takes every latent at its posterior mean", "[variational]") {
+  for (auto variant : {models::Variant::Actor, models::Variant::HitDvae}) {
+    INFO(models::to_string(variant));
+    tape().clear();
+    ModelConfig c = tiny_vae(variant);
+    nn::Rng rng(3);
+    auto g = models::make_generator(c, rng);
+    auto& vae = dynamic_cast<models::VariationalGenerator&>(*g);
+    std::mt19937_64 data_rng(5);
+    std::vector<Var> w;
+    for (const Mat& m : window(c.pred_len, 2, data_rng)) w.push_back(tape().constant(m));
+    NoGrad no_grad;
+    const Mat at_mean = concat_rows(vae.reconstruct(w, nullptr).frames).val();
+    if (variant == models::Variant::Actor) {
+      // ACTOR's one latent: the decoder given z = μ of the encoder.
+      auto& actor = dynamic_cast<models::ActorGenerator&>(vae);
+      CHECK(actor.decode(actor.last_mu(), w[2]).val() == at_mean);
+    }
+    CHECK(concat_rows(vae.reconstruct(w, nullptr).frames).val() == at_mean);  // deterministic
+    nn::Rng noise(11);
+    CHECK(concat_rows(vae.reconstruct(w, &noise).frames).val() != at_mean);  // a sample differs
+    tape().clear();
+  }
+}
+
 TEST_CASE("each variational model over-fits four sequences", "[variational]") {
-  // One fixed batch of 4 windows, trained with Adam for 400 steps: the reconstruction must fall
-  // below a tenth (ACTOR; measured 1/21, its one sampled z per sequence keeps some noise in
-  // every step) or a hundredth (HiT-DVAE, whose decoder also sees the previous real frame) of
-  // where it started.
+  // One fixed batch of 4 windows, 10000 Adam steps with the learning rate decaying from 3e-3 to
+  // 3e-5 (cosine), KL weight at its default: the reconstruction must fall below 1e-3 of where it
+  // started, both at the posterior mean (z = μ, no sampling noise) and in the last training step
+  // (sampled z). ACTOR sits near 1e-3 for its first ~4000-6000 steps before it falls (measured over
+  // 6 seeds of data and noise: all below 2e-7 by the end); HiT-DVAE falls steadily (below 7e-7).
+  const int steps = 10000;
+  const double lr = 3e-3, final_lr_share = 0.01;
   for (auto variant : {models::Variant::Actor, models::Variant::HitDvae}) {
     ModelConfig c = tiny_vae(variant);
     c.embed = 16;
     c.hidden = 32;
     c.latent = 4;
     c.vae_layers = 1;
+    REQUIRE(c.kl_weight == ModelConfig().kl_weight);
     models::TrainConfig t = suhmo::testing::tiny_training_config();
-    t.lr_g = 3e-3;
+    t.lr_g = lr;
     t.beta1 = 0.9;
     models::VaeTrainer trainer(c, t, suhmo::testing::tiny_tracks());
     std::mt19937_64 data_rng(5);
     const std::vector<Mat> fixed = window(trainer.model_config().pred_len, 4, data_rng);
-    nn::Adam adam(trainer.model().params(), nn::AdamOptions{t.lr_g, t.beta1, t.beta2, 1e-8});
-    nn::Rng noise(1);
-    double first = 0, last = 0;
-    for (int i = 0; i < 400; ++i) {
-      tape().clear();
+    auto on_tape = [&] {
       std::vector<Var> w;
       for (const Mat& m : fixed) w.push_back(tape().constant(m));
+      return w;
+    };
+    auto reconstruction_at_mean = [&] {
+      tape().clear();
+      NoGrad no_grad;
+      return trainer.loss(on_tape(), nullptr).reconstruction.val()(0, 0);
+    };
+    nn::Adam adam(trainer.model().params(), nn::AdamOptions{t.lr_g, t.beta1, t.beta2, 1e-8});
+    nn::Rng noise(1);
+    const double first_at_mean = reconstruction_at_mean();
+    double first = 0, last = 0;
+    for (int i = 0; i < steps; ++i) {
+      adam.set_lr(lr * (final_lr_share + (1 - final_lr_share) * 0.5 * (1 + std::cos(M_PI * i / steps))));
+      tape().clear();
       trainer.model().params().zero_grad();
-      models::VaeTrainer::Loss l = trainer.loss(w, noise);
+      models::VaeTrainer::Loss l = trainer.loss(on_tape(), &noise);
       tape().backward(l.total);
       adam.step();
       (i == 0 ? first : last) = l.reconstruction.val()(0, 0);
     }
+    const double last_at_mean = reconstruction_at_mean();
     tape().clear();
-    INFO(models::to_string(variant) << ": reconstruction " << first << " -> " << last);
+    INFO(models::to_string(variant) << ": reconstruction at the posterior mean " << first_at_mean << " -> " << last_at_mean
+                                    << ", sampled " << first << " -> " << last);
     REQUIRE(std::isfinite(last));
-    CHECK(last < (variant == models::Variant::Actor ? 1e-1 : 1e-2) * first);
+    REQUIRE(std::isfinite(last_at_mean));
+    CHECK(last_at_mean < 1e-3 * first_at_mean);
+    CHECK(last < 1e-3 * first);
   }
 }
 
@@ -221,3 +265,4 @@ TEST_CASE("variational settings are validated", "[variational]") {
     CHECK(ModelConfig::parse(m.to_text()).variant == variant);
   }
 }
+
