@@ -375,12 +375,16 @@ if worse_than_static:
     P(f"- {len(worse_than_static)} of {len(configs)} configurations do not beat a static face on FMD_40 @40 "
       f"({', '.join(worse_than_static)}). Comparisons between models that have not yet learned to move better than "
       "not moving at all say nothing about the paper's claims; the verdicts above are mechanical.")
-for name in ("rnn", "transformer"):
+def drift_reading(name, lab, paper):
+    """The FLD of the first and the last 40-frame drift block, next to what the paper reports."""
     first = stats(values(name, lambda j: j["drift"]["fld"][0]))
     last = stats(values(name, lambda j: j["drift"]["fld"][-1]))
     if first and last:
-        P(f"- Drift, {label[name]}: FLD {first[0]:.2f} in the first 40-frame block, {last[0]:.2f} in the last "
-          f"(paper: very little drift).")
+        P(f"- Drift, {lab}: FLD {first[0]:.2f} in the first 40-frame block, {last[0]:.2f} in the last (paper: {paper}).")
+
+
+for name in ("rnn", "transformer"):
+    drift_reading(name, label[name], "very little drift")
 # The paper's Table 1 against the variational baselines, and its reading of them: both nearly static,
 # HiT-DVAE drifting after 40 frames. Only for baselines with runs here.
 for name, lab in VARIATIONAL:
@@ -394,11 +398,7 @@ for name, lab in VARIATIONAL:
     if speed and still:
         P(f"- {lab} moves at {speed[0]:.2f} of the real speed with a static share of {still[0]:.2f} at 40 frames "
           "(paper: nearly static).")
-    first = stats(values(name, lambda j: j["drift"]["fld"][0]))
-    last = stats(values(name, lambda j: j["drift"]["fld"][-1]))
-    if first and last:
-        P(f"- Drift, {lab}: FLD {first[0]:.2f} in the first 40-frame block, {last[0]:.2f} in the last "
-          f"(paper: {'drifts after 40 frames' if name == 'hitdvae' else 'no drift'}).")
+    drift_reading(name, lab, "drifts after 40 frames" if name == "hitdvae" else "no drift")
 P("")
 P("## Caveats that apply to every number above")
 P("")

@@ -265,4 +265,3 @@ TEST_CASE("variational settings are validated", "[variational]") {
     CHECK(ModelConfig::parse(m.to_text()).variant == variant);
   }
 }
-
