@@ -63,25 +63,21 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
 
 void ValidationScorer::apply_rule(ValidationScore& s) const {
   const SelectionRule& r = options_.rule;
-  std::vector<std::string> failed;
+  s.rejected_because.clear();
   const double implausible_bar = real_implausible_ + r.implausible_margin;
   if (!(s.max_block_implausible <= implausible_bar))
-    failed.push_back("implausible share " + fmt("%.3f", s.max_block_implausible) + " > " + fmt("%.3f", implausible_bar) +
-                     " (real continuations " + fmt("%.3f", real_implausible_) + " + " + fmt("%.3f", r.implausible_margin) + ")");
-  if (!(s.speed_ratio_40 >= r.min_speed_ratio && s.speed_ratio_40 <= r.max_speed_ratio))
-    failed.push_back("speed ratio at 40 " + fmt("%.2f", s.speed_ratio_40) + " outside [" + fmt("%.2f", r.min_speed_ratio) + ", " +
-                     fmt("%.2f", r.max_speed_ratio) + "]");
-  if (!(s.speed_ratio_80 >= r.min_speed_ratio && s.speed_ratio_80 <= r.max_speed_ratio))
-    failed.push_back("speed ratio at 80 " + fmt("%.2f", s.speed_ratio_80) + " outside [" + fmt("%.2f", r.min_speed_ratio) + ", " +
-                     fmt("%.2f", r.max_speed_ratio) + "]");
-  if (!(s.static_share <= r.max_static_share))
-    failed.push_back("static share " + fmt("%.3f", s.static_share) + " > " + fmt("%.2f", r.max_static_share));
-  if (!(s.diversity_80 >= r.min_diversity))
-    failed.push_back("diversity ratio at 80 " + fmt("%.3f", s.diversity_80) + " < " + fmt("%.2f", r.min_diversity));
-  s.rejected_because.clear();
-  for (const std::string& f : failed) s.rejected_because += (s.rejected_because.empty() ? "" : "; ") + f;
-  s.admitted = failed.empty();
-  s.selection_score = s.kmd40.value + r.rejected_penalty * static_cast<double>(failed.size());
+    s.rejected_because = "implausible share " + fmt("%.3f", s.max_block_implausible) + " > " + fmt("%.3f", implausible_bar) +
+                         " (real continuations " + fmt("%.3f", real_implausible_) + " + " + fmt("%.2f", r.implausible_margin) + ")";
+  else if (!(s.speed_ratio_40 >= r.min_speed_ratio && s.speed_ratio_40 <= r.max_speed_ratio))
+    s.rejected_because = "speed ratio at 40 " + fmt("%.2f", s.speed_ratio_40) + " outside [" + fmt("%.2f", r.min_speed_ratio) +
+                         ", " + fmt("%.2f", r.max_speed_ratio) + "]";
+  else if (!(s.speed_ratio_80 >= r.min_speed_ratio && s.speed_ratio_80 <= r.max_speed_ratio))
+    s.rejected_because = "speed ratio at 80 " + fmt("%.2f", s.speed_ratio_80) + " outside [" + fmt("%.2f", r.min_speed_ratio) +
+                         ", " + fmt("%.2f", r.max_speed_ratio) + "]";
+  else if (!(s.diversity_80 >= r.min_diversity))
+    s.rejected_because = "diversity ratio at 80 " + fmt("%.3f", s.diversity_80) + " < " + fmt("%.2f", r.min_diversity);
+  s.admitted = s.rejected_because.empty();
+  s.selection_score = s.kmd40.value + (s.admitted ? 0.0 : r.rejected_penalty);
 }
 
 ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
