@@ -84,6 +84,11 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Texts before version 8 bound only the decoding of the pose + expression state.
   if (version < 8 && kind == ConfigKind::Model) kv.emplace("bounded_state", "0");
+  // Texts before version 9 have no gradient penalty.
+  if (version < 9 && kind == ConfigKind::Train) {
+    kv.emplace("r1_gamma", "0");
+    kv.emplace("r1_step", "0.001");
+  }
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

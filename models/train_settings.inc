@@ -64,6 +64,14 @@ SUHMO_SETTING(double, d_augment, 0, closed(0, 1), Fixed,
               "similarity (all frames and both members alike; D and G steps; not in the paper; 0 = off)")
 SUHMO_SETTING(double, d_augment_noise, 0, closed(0, 0.1), Fixed,
               "standard deviation of per-frame noise added to the augmented sequences (unit-square units; 0 = none)")
+// R1 (Mescheder et al. 2018): a zero-centred gradient penalty on real data keeps D from growing
+// steep around the training frames; estimated by a finite difference (losses/gradient_penalty.hpp),
+// since the engine has no second-order gradients.
+SUHMO_SETTING(double, r1_gamma, 0, closed(0, 1000), Fixed,
+              "weight gamma of the R1 penalty gamma/2 E||grad D(real)||^2 in every discriminator's loss, estimated along "
+              "one random direction per real window (not in the paper; 0 = off)")
+SUHMO_SETTING(double, r1_step, 1e-3, open_closed(0, 0.1), Fixed,
+              "finite-difference step of the R1 estimate, in D's input units (unit-square positions)")
 SUHMO_SETTING(bool, same_track_pairs, false, unbounded(), Fixed, "pairs are two windows of the same track (false: random pairs)")
 SUHMO_SETTING(bool, augment, true, unbounded(), Fixed, "rescale/translation/mirror augmentation")
 SUHMO_SETTING(bool, centre_frames, false, unbounded(), Fixed,

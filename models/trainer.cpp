@@ -9,6 +9,7 @@
 
 #include "autograd/gemm.hpp"
 #include "autograd/ops.hpp"
+#include "losses/gradient_penalty.hpp"
 #include "losses/velocity_moments.hpp"
 #include "models/shape_model.hpp"
 
@@ -191,6 +192,12 @@ double Trainer::discriminator_step(StepStats& stats) {
   Scores sr = discriminators_->score(real_features, k, windows);
   Scores sf = discriminators_->score(fake_features, k, windows);
   Var loss = losses::discriminator_hinge(sr, sf);
+  if (train_.r1_gamma > 0) {
+    // On the inputs D saw (augmented or not), through the same windows.
+    Scores sp = discriminators_->score(losses::perturbed_inputs(real_features, train_.r1_step, data_rng_), k, windows);
+    // d_loss then exceeds d_frame + d_marginal + d_joint by the penalty.
+    loss = ad::add(loss, losses::finite_difference_r1(sr, sp, train_.r1_step, train_.r1_gamma));
+  }
   auto hinge = [](Var r, Var f) { return ad::add(ad::hinge_real(r), ad::hinge_fake(f)).val()(0, 0); };
   stats.d_frame = hinge(sr.frame, sf.frame);
   stats.d_marginal = hinge(sr.marginal, sf.marginal);
