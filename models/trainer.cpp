@@ -1,5 +1,6 @@
 #include "models/trainer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <Eigen/Eigenvalues>
 #include <map>
@@ -189,12 +190,21 @@ double Trainer::discriminator_step(StepStats& stats) {
   std::vector<Var> fake_features = sequence_features(fake_seen.positions);
   std::vector<Window> windows = draw_windows(model_, static_cast<int>(real_features.size()), rng_);
   discriminators_->params().zero_grad();
+  ad::ParamStore& d_params = discriminators_->params();
+  // Every training forward moves the spectral-norm power-iteration vectors (stored with D's
+  // values), so the R1 estimate's perturbed forward must start from the values the real one saw:
+  // otherwise the score difference over the tiny step would measure the change of sigma too.
+  const std::vector<Real> d_values_before_real(train_.r1_gamma > 0 ? d_params.values() : nullptr,
+                                               train_.r1_gamma > 0 ? d_params.values() + d_params.size() : nullptr);
   Scores sr = discriminators_->score(real_features, k, windows);
   Scores sf = discriminators_->score(fake_features, k, windows);
   Var loss = losses::discriminator_hinge(sr, sf);
   if (train_.r1_gamma > 0) {
     // On the inputs D saw (augmented or not), through the same windows.
+    const std::vector<Real> d_values_now(d_params.values(), d_params.values() + d_params.size());
+    std::copy(d_values_before_real.begin(), d_values_before_real.end(), d_params.values());
     Scores sp = discriminators_->score(losses::perturbed_inputs(real_features, train_.r1_step, data_rng_), k, windows);
+    std::copy(d_values_now.begin(), d_values_now.end(), d_params.values());
     // d_loss then exceeds d_frame + d_marginal + d_joint by the penalty.
     loss = ad::add(loss, losses::finite_difference_r1(sr, sp, train_.r1_step, train_.r1_gamma));
   }

@@ -70,3 +70,23 @@ TEST_CASE("the trainer adds the R1 penalty to the discriminators' loss only when
     }
   }
 }
+
+TEST_CASE("with spectral norm the R1 estimate does not depend on its step: both forwards see the same sigma", "[models][r1]") {
+  // Every training forward moves the power-iteration vectors; if the perturbed forward started
+  // from moved vectors, the score difference would carry a sigma change that the 1 / step^2
+  // weight blows up, ten times more for a step ten times smaller.
+  auto penalty = [](double step) {
+    models::ModelConfig c = suhmo::testing::tiny_model_config(models::Variant::Rnn);
+    c.spectral_norm_d = true;
+    models::TrainConfig t = suhmo::testing::tiny_training_config();
+    t.r1_gamma = 1.0;
+    t.r1_step = step;
+    models::Trainer trainer(c, t, suhmo::testing::tiny_tracks());
+    const models::StepStats s = trainer.step();
+    return s.d_loss - (s.d_frame + s.d_marginal + s.d_joint);
+  };
+  const double coarse = penalty(1e-3), fine = penalty(1e-4);
+  INFO("penalty with step 1e-3: " << coarse << ", with 1e-4: " << fine);
+  REQUIRE(coarse > 0);
+  CHECK(fine == Approx(coarse).epsilon(0.2));
+}
