@@ -194,8 +194,8 @@ double Trainer::discriminator_step(StepStats& stats) {
   // Every training forward moves the spectral-norm power-iteration vectors (stored with D's
   // values), so the R1 estimate's perturbed forward must start from the values the real one saw:
   // otherwise the score difference over the tiny step would measure the change of sigma too.
-  const std::vector<Real> d_values_before_real(train_.r1_gamma > 0 ? d_params.values() : nullptr,
-                                               train_.r1_gamma > 0 ? d_params.values() + d_params.size() : nullptr);
+  std::vector<Real> d_values_before_real;
+  if (train_.r1_gamma > 0) d_values_before_real.assign(d_params.values(), d_params.values() + d_params.size());
   Scores sr = discriminators_->score(real_features, k, windows);
   Scores sf = discriminators_->score(fake_features, k, windows);
   Var loss = losses::discriminator_hinge(sr, sf);
