@@ -89,6 +89,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
     kv.emplace("r1_gamma", "0");
     kv.emplace("r1_step", "0.001");
   }
+  // Texts before version 10 bound the expression symmetrically about the reference.
+  if (version < 10 && kind == ConfigKind::Model) kv.emplace("expression_range", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

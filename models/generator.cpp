@@ -201,6 +201,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     pose_spread_ = store.add("pose_spread", 1, 2);
     if (c.scaled_steps) step_spread_ = store.add("step_spread", 1, kPoseDim + c.expression_modes);
     if (c.expected_shape_reversion) expression_share_ = store.add("expression_share", 1, c.expression_modes);
+    if (c.expression_range > 0) expression_range_ = store.add("expression_range", 2, c.expression_modes);
     expression_bound_ = static_cast<Real>(c.expression_bound);
     bounded_state_ = c.bounded_state;
   }
@@ -230,6 +231,14 @@ void Generator::set_expression_share(const Mat& share) {
                   "set_expression_share",
                   "needs a (1, expression_modes) share in (0, 1] and a generator with expected_shape_reversion");
   expression_share_.value() = share;
+}
+
+void Generator::set_expression_range(const Mat& range) {
+  ad::check_shape(expression_range_.defined() && range.rows() == 2 && range.cols() == expression_range_.cols() &&
+                      (range.row(0).array() < range.row(1).array()).all(),
+                  "set_expression_range",
+                  "needs a (2, expression_modes) range with row 0 below row 1 and a generator with expression_range");
+  expression_range_.value() = range;
 }
 
 namespace {
@@ -316,6 +325,15 @@ Var Generator::pose_state_of(Var x) {
     p.row(b).head(kPoseDim) << Real(scale), Real(angle), Real(f.pose.tx), Real(f.pose.ty);
     for (Index k = 0; k < K; ++k) p(b, kPoseDim + k) = Real(inside(f.coefficients[k], bound));
   }
+  if (expression_range_.defined()) {
+    // bounded_state is on (ModelConfig::expression_range needs it): the fitted coefficients are
+    // kept inside each side's room.
+    Mat high, low;
+    expression_room(high, low);
+    for (Index b = 0; b < B; ++b)
+      for (Index k = 0; k < K; ++k)
+        p(b, kPoseDim + k) = std::clamp(p(b, kPoseDim + k), Real(-0.999) * low(b, k), Real(0.999) * high(b, k));
+  }
   return ad::tape().constant(p);
 }
 
@@ -330,8 +348,41 @@ Var Generator::within_bound(Var p) const {
     parts.push_back(ad::add(start, soft_bound(deviation, expression_bound_ * pose_spread_.value()(0, j))));
   }
   parts.push_back(ad::slice_cols(p, 2, 2));
-  parts.push_back(soft_bound(ad::slice_cols(p, kPoseDim, K), expression_bound_));
+  Var coefficients = ad::slice_cols(p, kPoseDim, K);
+  if (!expression_range_.defined()) {
+    parts.push_back(soft_bound(coefficients, expression_bound_));
+    return ad::concat_cols(parts);
+  }
+  // a tanh(c / a) with the room a on the side of c's sign: continuous with slope 1 at c = 0, where
+  // the two sides meet; the side is chosen from the value, so a is a constant of the step.
+  Mat high, low;
+  expression_room(high, low);
+  const Mat room = (coefficients.val().array() >= Real(0)).select(high.array(), low.array()).matrix();
+  const Mat inverse = room.cwiseInverse();
+  Var a = ad::tape().constant(room);
+  parts.push_back(ad::mul(a, ad::tanh(ad::mul(coefficients, ad::tape().constant(inverse)))));
   return ad::concat_cols(parts);
+}
+
+void Generator::expression_room(Mat& high, Mat& low) const {
+  const Index B = reference_shape_.rows(), K = expression_basis_.cols();
+  const auto bound = static_cast<double>(expression_bound_);
+  high = Mat::Constant(B, K, expression_bound_);
+  low = high;
+  if (!expression_range_.defined()) return;
+  const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
+  const Eigen::RowVectorXd mean = mean_shape_.value().cast<double>();
+  const Eigen::MatrixXd range = expression_range_.value().cast<double>();
+  // A fifth of the bound at least, so that a reference beyond the range still moves a little
+  // outwards and its state never sits at the bound, where the gradient vanishes.
+  const double least = 0.2 * bound;
+  for (Index b = 0; b < B; ++b) {
+    const Eigen::RowVectorXd g = expression_coefficients(reference_shape_.val().row(b).cast<double>() - mean, basis);
+    for (Index k = 0; k < K; ++k) {
+      high(b, k) = Real(std::clamp(range(1, k) - g[k], least, bound));
+      low(b, k) = Real(std::clamp(g[k] - range(0, k), least, bound));
+    }
+  }
 }
 
 Var Generator::decode(Var p) const {

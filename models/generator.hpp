@@ -55,6 +55,10 @@ class Generator {
   /// (ModelConfig::expected_shape_reversion; models/shape_model.hpp, expression_share):
   /// (1, expression_modes), in (0, 1].
   void set_expression_share(const Mat& share);
+  /// Sets the training frames' range of each expression coefficient against the mean shape
+  /// (ModelConfig::expression_range; models/shape_model.hpp, coefficient_range): (2,
+  /// expression_modes), row 0 the low end, row 1 the high end.
+  void set_expression_range(const Mat& range);
 
  protected:
   /// Adds the model's constants (velocity modes, shape model) that `c` asks for to `store`.
@@ -76,6 +80,10 @@ class Generator {
   /// expression coefficients, and of the log-scale and rotation about the reference's in their
   /// within-track spreads; translation unchanged.
   Var within_bound(Var state) const;
+  /// The room (B, K) each reference has for its expression coefficients on the side of their
+  /// increase (`high`) and decrease: the bound, or with ModelConfig::expression_range the distance
+  /// to the end of the data's range on that side, kept between a fifth of the bound and the bound.
+  void expression_room(Mat& high, Mat& low) const;
   /// The frame of a state: within_bound(state) decoded, or with ModelConfig::bounded_state the
   /// state itself, which next_frame() has already bounded.
   Var decode(Var state) const;
@@ -86,6 +94,7 @@ class Generator {
   ad::Parameter pose_spread_;       // (1, 2) likewise
   ad::Parameter step_spread_;       // (1, 4 + K) likewise, with scaled_steps
   ad::Parameter expression_share_;  // (1, K) likewise, with expected_shape_reversion
+  ad::Parameter expression_range_;  // (2, K) likewise, with expression_range
   // Pose + expression state (B, 4 + K), its start p_0, the state mean reversion pulls towards
   // (p_0, or with expected_shape_reversion p_0 without the estimated momentary expression), the
   // references' aligned shapes (B, 136) and the last decoded frame; on the tape, or as values

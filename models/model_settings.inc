@@ -77,6 +77,15 @@ SUHMO_SETTING(double, expression_bound, 3, closed(0, 100), Fixed,
 SUHMO_SETTING(bool, bounded_state, false, unbounded(), Fixed,
               "pose_expression: the soft bound acts on G's state at every step, so no part of the state lies beyond what is "
               "decoded (false: only the decoding is bounded; not in the paper)")
+// The symmetric bound is centred on the reference: a reference already at the edge of what faces
+// do (a mouth wide open) gets as much room to go further out as to come back, and further out no
+// face of the data is (measured: one such reference of the 16 drift references of the test split
+// held most of the generated implausible frames, docs/training.md). Measured against the train mean
+// shape, each coefficient keeps to the data's own range instead, on the side that leaves it.
+SUHMO_SETTING(double, expression_range, 0, closed_open(0, 0.5), Fixed,
+              "pose_expression with the bounded state: each expression coefficient, measured against the train mean shape, "
+              "stays between its X and 1 - X quantiles over the training frames, so a reference beyond them only moves back "
+              "(0 = off; not in the paper)")
 // The coordinates' real per-frame steps differ by two orders of magnitude (a translation of a
 // hundredth of the face against a tenth of an expression spread); in their own units one head
 // output scale fits every coordinate, and G's first steps are the data's size in each.

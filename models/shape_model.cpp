@@ -1,6 +1,7 @@
 #include "models/shape_model.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -156,6 +157,39 @@ Eigen::RowVectorXd expression_coefficients(const Eigen::RowVectorXd& deviation, 
     c[k] = norm > 0 ? deviation.dot(basis.col(k).transpose()) / norm : 0.0;
   }
   return c;
+}
+
+Eigen::MatrixXd coefficient_range(const std::vector<TrackMatrix>& tracks, const ShapeModel& model, double quantile,
+                                  int frame_stride) {
+  if (!(quantile >= 0 && quantile < 0.5)) throw std::invalid_argument("coefficient_range: quantile must be in [0, 0.5)");
+  if (frame_stride < 1) throw std::invalid_argument("coefficient_range: frame_stride must be >= 1");
+  const Eigen::Index K = model.basis.cols();
+  std::vector<std::vector<double>> values(static_cast<std::size_t>(K));
+  for (const TrackMatrix& t : tracks)
+    for (int mirrored = 0; mirrored < 2; ++mirrored) {
+      TrackMatrix frames = t;
+      if (mirrored) data::mirror(frames, 0.0);
+      for (Eigen::Index r = 0; r < frames.rows(); r += frame_stride) {
+        if (!frames.row(r).allFinite()) continue;
+        const Eigen::RowVectorXd u = unit_shape(frames.row(r));
+        const Eigen::RowVectorXd aligned = transform(u, 0, rotation_between(u, model.mean_shape), 0, 0);
+        const Eigen::RowVectorXd c = expression_coefficients(aligned - model.mean_shape, model.basis);
+        for (Eigen::Index k = 0; k < K; ++k) values[static_cast<std::size_t>(k)].push_back(c[k]);
+      }
+    }
+  if (values.empty() || values[0].empty()) throw std::invalid_argument("coefficient_range: no finite frames");
+  Eigen::MatrixXd range(2, K);
+  for (Eigen::Index k = 0; k < K; ++k) {
+    std::vector<double>& v = values[static_cast<std::size_t>(k)];
+    const auto at = [&](double q) {
+      const auto i = static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(v.size() - 1)));
+      std::nth_element(v.begin(), v.begin() + i, v.end());
+      return v[static_cast<std::size_t>(i)];
+    };
+    range(0, k) = at(quantile);
+    range(1, k) = at(1 - quantile);
+  }
+  return range;
 }
 
 Eigen::RowVectorXd expression_share(const ShapeModel& model) {

@@ -52,6 +52,14 @@ struct ShapeModel {
 /// c_k = E_k · d / |E_k|², exact since E's columns are orthogonal.
 Eigen::RowVectorXd expression_coefficients(const Eigen::RowVectorXd& deviation, const Eigen::MatrixXd& basis);
 
+/// The range of each coefficient over the training frames: row 0 the `quantile`, row 1 the
+/// 1 − `quantile` quantile (2, K) of expression_coefficients(aligned frame − mean shape) over every
+/// `frame_stride`-th frame of `tracks` and of their mirrored copies (the frames the model was
+/// estimated on). Identity is in these coefficients too: a face is judged against the faces of
+/// the data, whoever's they are.
+Eigen::MatrixXd coefficient_range(const std::vector<TrackMatrix>& tracks, const ShapeModel& model, double quantile,
+                                  int frame_stride = 2);
+
 /// The share of a frame's coefficients expected to be its momentary expression rather than its
 /// person's mean shape: with identity m ~ N(0, B²) and expression w ~ N(0, 1) per direction,
 /// E[w | m + w = g] = g / (1 + B²). Returns 1 / (1 + identity_spread²), elementwise.

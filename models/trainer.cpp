@@ -86,6 +86,8 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
     spread << Real(shapes.log_scale_spread), Real(shapes.angle_spread);
     generator_->set_shape_model(shapes.mean_shape.cast<Real>(), shapes.basis.cast<Real>(), spread);
     if (model_.expected_shape_reversion) generator_->set_expression_share(expression_share(shapes).cast<Real>());
+    if (model_.expression_range > 0)
+      generator_->set_expression_range(coefficient_range(frames, shapes, model_.expression_range).cast<Real>());
     if (model_.scaled_steps) {
       data::Rng rng(train.seed + 3);
       std::vector<TrackMatrix> windows;

@@ -103,16 +103,18 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
   const models::ShapeModel shapes = models::estimate_shape_model(frames_of(suhmo::testing::tiny_tracks()), 3);
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps;
-    // bounded with reversion to the expected shape; a bounded state with mean reversion.
-    for (int wiring = 0; wiring < 5; ++wiring) {
+    // bounded with reversion to the expected shape; a bounded state with mean reversion; a
+    // bounded state within the data's coefficient range.
+    for (int wiring = 0; wiring < 6; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
       c.expression_bound = wiring == 1 ? 0.0 : 3.0;
       c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 ? 0.2 : 0.0;
       c.anchor_input = wiring == 1;
       c.scaled_steps = wiring == 2;
       c.expected_shape_reversion = wiring == 3;
-      c.bounded_state = wiring == 4;
+      c.bounded_state = wiring == 4 || wiring == 5;
       if (wiring == 4) c.mean_reversion = 0.1;
+      c.expression_range = wiring == 5 ? 0.1 : 0.0;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
@@ -124,6 +126,11 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
         g->set_step_spread(steps);
       }
       if (c.expected_shape_reversion) g->set_expression_share(models::expression_share(shapes).cast<Real>());
+      if (c.expression_range > 0) {
+        // Narrow enough that some references sit beyond one end (a side with the least room).
+        Eigen::MatrixXd range = models::coefficient_range(frames_of(suhmo::testing::tiny_tracks()), shapes, 0.4);
+        g->set_expression_range(range.cast<Real>());
+      }
       // Faces in the unit square (the training coordinates), two observed frames.
       Mat x0(4, 136), x1(4, 136);
       const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
@@ -286,6 +293,78 @@ TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G s
   unbounded_expression.expression_bound = 0;
   unbounded_expression.bounded_state = true;
   CHECK_THROWS_WITH(unbounded_expression.validate(), Catch::Contains("bounded_state"));
+}
+
+TEST_CASE("expression range: the data's quantiles, and a reference beyond them only moves back", "[models][shape]") {
+  const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
+  const models::ShapeModel shapes = models::estimate_shape_model(frames_of(tracks), 3);
+  const Eigen::MatrixXd range = models::coefficient_range(frames_of(tracks), shapes, 0.1);
+  const Eigen::MatrixXd wider = models::coefficient_range(frames_of(tracks), shapes, 0.01);
+  for (Eigen::Index k = 0; k < 3; ++k) {
+    CHECK(range(0, k) < range(1, k));
+    CHECK(wider(0, k) <= range(0, k));
+    CHECK(wider(1, k) >= range(1, k));
+  }
+  CHECK_THROWS_WITH(models::coefficient_range(frames_of(tracks), shapes, 0.5), Catch::Contains("quantile"));
+
+  const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
+  // The largest and the smallest first coefficient (about the reference) of 100 frames that G
+  // pushes up, then of 100 it pushes down, with the range's high end at `high_end` standard
+  // deviations from the reference (negative: the reference is beyond it) and the low end far.
+  auto extremes = [&](double high_end, double& largest, double& smallest) {
+    ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
+    config.expression_bound = 1;
+    config.mean_reversion = 0.05;
+    config.bounded_state = true;
+    config.expression_range = 0.1;
+    models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
+    ad::ParamStore& store = trainer.generator().params();
+    // The trainer measured the range on its tracks.
+    const Eigen::MatrixXd measured = store.find("expression_range").value().cast<double>();
+    CHECK((measured - models::coefficient_range(frames_of(tracks), models::estimate_shape_model(frames_of(tracks), 3), 0.1))
+              .cwiseAbs()
+              .maxCoeff() < 1e-4);
+    ad::Parameter push;
+    for (std::size_t i = 0; i < store.params().size(); ++i) {
+      const std::string& name = store.params()[i].name;
+      if (name.rfind("head", 0) != 0) continue;
+      store.param(i).value().setZero();
+      if (name.size() > 5 && name.compare(name.size() - 5, 5, ".bias") == 0) push = store.param(i);
+    }
+    REQUIRE(push.defined());
+    const Mat mean = store.find("mean_shape").value();
+    const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
+    const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
+    const double g = models::expression_coefficients(own - mean.cast<double>(), basis)[0];
+    ad::Parameter limits = store.find("expression_range");
+    limits.value()(0, 0) = Real(g - 10);
+    limits.value()(1, 0) = Real(g + high_end);
+    models::AnimatorOptions o;
+    o.samples = 1;
+    models::FaceAnimator animator(trainer.generator(), o);
+    animator.reset(reference);
+    largest = smallest = 0;
+    for (int t = 0; t < 200; ++t) {
+      push.value()(0, 4) = Real(t < 100 ? 0.5 : -0.5);
+      const double c = models::fit_pose_expression(animator.next().row(0), own, basis).coefficients[0];
+      largest = std::max(largest, c), smallest = std::min(smallest, c);
+    }
+  };
+  double inside_high = 0, inside_low = 0, beyond_high = 0, beyond_low = 0;
+  extremes(5, inside_high, inside_low);    // the range is wider than the bound: the symmetric bound
+  extremes(-1, beyond_high, beyond_low);   // the reference is past the high end
+  INFO("inside: " << inside_low << " .. " << inside_high << "; beyond the high end: " << beyond_low << " .. " << beyond_high);
+  // Inside, the push settles at 0.87 of the bound both ways (the bounded-state test's fixed point).
+  CHECK(inside_high > 0.85);
+  CHECK(inside_low < -0.85);
+  // Beyond the high end, the room upwards is a fifth of the bound; downwards it is the whole bound.
+  CHECK(beyond_high > 0.1);
+  CHECK(beyond_high < 0.2);
+  CHECK(beyond_low < -0.85);
+
+  ModelConfig free_state = tiny_pose_expression(models::Variant::Rnn);
+  free_state.expression_range = 0.1;
+  CHECK_THROWS_WITH(free_state.validate(), Catch::Contains("expression_range"));
 }
 
 TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
