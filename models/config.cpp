@@ -74,6 +74,8 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        }},
       {"expression_range", "needs output_space pose_expression with bounded_state (it narrows the bounded state's range)",
        [](const ModelConfig& c) { return c.expression_range == 0 || (c.output_space == OutputSpace::PoseExpression && c.bounded_state); }},
+      {"expression_range", "cannot be combined with expected_shape_reversion (both set mean reversion's target)",
+       [](const ModelConfig& c) { return c.expression_range == 0 || !c.expected_shape_reversion; }},
       {"expected_shape_reversion", "needs output_space pose_expression and mean_reversion > 0 (it moves the reversion's target)",
        [](const ModelConfig& c) {
          return !c.expected_shape_reversion || (c.output_space == OutputSpace::PoseExpression && c.mean_reversion > 0);

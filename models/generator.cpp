@@ -282,6 +282,23 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
       }
     }
     target_p_ = ad::tape().constant(target);
+  } else if (expression_range_.defined()) {
+    // A reference beyond the data's range in some direction (a shape no training frame has) is
+    // pulled back to the range's end there; one inside it is its own target, as without a range.
+    Mat high, low;
+    expression_room(high, low);
+    const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
+    const Eigen::MatrixXd range = expression_range_.value().cast<double>();
+    MatMap target = ad::tape().new_value(B, kPoseDim + K);
+    target = p;
+    for (Index b = 0; b < B; ++b) {
+      const Eigen::RowVectorXd g = expression_coefficients(shapes.row(b).cast<double>() - mean, basis);
+      for (Index k = 0; k < K; ++k) {
+        const double back = std::clamp(g[k], range(0, k), range(1, k)) - g[k];
+        target(b, kPoseDim + k) = Real(std::clamp(back, -0.9 * low(b, k), 0.9 * high(b, k)));
+      }
+    }
+    target_p_ = ad::tape().constant(target);
   }
   last_frame_ = x0;  // p_0 decodes to x0 (up to rounding): frame 0 continues from p_0
 }

@@ -80,12 +80,14 @@ SUHMO_SETTING(bool, bounded_state, false, unbounded(), Fixed,
 // The symmetric bound is centred on the reference: a reference already at the edge of what faces
 // do (a mouth wide open) gets as much room to go further out as to come back, and further out no
 // face of the data is (measured: one such reference of the 16 drift references of the test split
-// held most of the generated implausible frames, docs/training.md). Measured against the train mean
-// shape, each coefficient keeps to the data's own range instead, on the side that leaves it.
+// held most of the generated implausible frames, docs/training.md); and a reference no training
+// frame resembles stays so as long as mean reversion pulls towards it. Measured against the train
+// mean shape, each coefficient keeps to the data's own range instead, on the side that leaves it,
+// and mean reversion pulls a coefficient beyond the range back to its end.
 SUHMO_SETTING(double, expression_range, 0, closed_open(0, 0.5), Fixed,
               "pose_expression with the bounded state: each expression coefficient, measured against the train mean shape, "
-              "stays between its X and 1 - X quantiles over the training frames, so a reference beyond them only moves back "
-              "(0 = off; not in the paper)")
+              "keeps to its X and 1 - X quantiles over the training frames: a reference beyond them only moves back, and "
+              "mean reversion pulls it back to the range (0 = off; not in the paper)")
 // The coordinates' real per-frame steps differ by two orders of magnitude (a translation of a
 // hundredth of the face against a tenth of an expression spread); in their own units one head
 // output scale fits every coordinate, and G's first steps are the data's size in each.

@@ -308,10 +308,11 @@ TEST_CASE("expression range: the data's quantiles, and a reference beyond them o
   CHECK_THROWS_WITH(models::coefficient_range(frames_of(tracks), shapes, 0.5), Catch::Contains("quantile"));
 
   const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
-  // The largest and the smallest first coefficient (about the reference) of 100 frames that G
-  // pushes up, then of 100 it pushes down, with the range's high end at `high_end` standard
-  // deviations from the reference (negative: the reference is beyond it) and the low end far.
-  auto extremes = [&](double high_end, double& largest, double& smallest) {
+  // The largest, the smallest and the last first coefficient (about the reference) of 100 frames
+  // that G pushes up by `push_size`, then of 100 it pushes down, with the range's high end at
+  // `high_end` standard deviations from the reference (negative: the reference is beyond it) and
+  // the low end far.
+  auto extremes = [&](double high_end, double push_size, double& largest, double& smallest, double& last) {
     ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
     config.expression_bound = 1;
     config.mean_reversion = 0.05;
@@ -345,14 +346,14 @@ TEST_CASE("expression range: the data's quantiles, and a reference beyond them o
     animator.reset(reference);
     largest = smallest = 0;
     for (int t = 0; t < 200; ++t) {
-      push.value()(0, 4) = Real(t < 100 ? 0.5 : -0.5);
-      const double c = models::fit_pose_expression(animator.next().row(0), own, basis).coefficients[0];
-      largest = std::max(largest, c), smallest = std::min(smallest, c);
+      push.value()(0, 4) = Real(t < 100 ? push_size : -push_size);
+      last = models::fit_pose_expression(animator.next().row(0), own, basis).coefficients[0];
+      largest = std::max(largest, last), smallest = std::min(smallest, last);
     }
   };
-  double inside_high = 0, inside_low = 0, beyond_high = 0, beyond_low = 0;
-  extremes(5, inside_high, inside_low);    // the range is wider than the bound: the symmetric bound
-  extremes(-1, beyond_high, beyond_low);   // the reference is past the high end
+  double inside_high = 0, inside_low = 0, beyond_high = 0, beyond_low = 0, last = 0;
+  extremes(5, 0.5, inside_high, inside_low, last);   // the range is wider than the bound: the symmetric bound
+  extremes(-1, 0.5, beyond_high, beyond_low, last);  // the reference is past the high end
   INFO("inside: " << inside_low << " .. " << inside_high << "; beyond the high end: " << beyond_low << " .. " << beyond_high);
   // Inside, the push settles at 0.87 of the bound both ways (the bounded-state test's fixed point).
   CHECK(inside_high > 0.85);
@@ -361,10 +362,29 @@ TEST_CASE("expression range: the data's quantiles, and a reference beyond them o
   CHECK(beyond_high > 0.1);
   CHECK(beyond_high < 0.2);
   CHECK(beyond_low < -0.85);
+  // A still G: mean reversion keeps a reference inside the range where it is, and moves one 0.5
+  // past the high end back towards the end. The bounded state contracts every step, so it settles
+  // where q = tanh(0.95 q + 0.05 (-0.5)), at -0.30, not at the end itself.
+  double still_high = 0, still_low = 0;
+  extremes(0.5, 0.0, still_high, still_low, last);
+  CHECK(std::abs(last) < 1e-4);
+  extremes(-0.5, 0.0, still_high, still_low, last);
+  double settled = 0;
+  for (int i = 0; i < 1000; ++i) settled = std::tanh(0.95 * settled - 0.025);
+  INFO("a still G from 0.5 past the high end ends at " << last << ", the fixed point is " << settled);
+  CHECK(settled < -0.25);
+  CHECK(std::abs(last - settled) < 0.01);
+  CHECK(still_high < 1e-4);
 
   ModelConfig free_state = tiny_pose_expression(models::Variant::Rnn);
   free_state.expression_range = 0.1;
   CHECK_THROWS_WITH(free_state.validate(), Catch::Contains("expression_range"));
+  ModelConfig both_targets = tiny_pose_expression(models::Variant::Rnn);
+  both_targets.bounded_state = true;
+  both_targets.mean_reversion = 0.05;
+  both_targets.expected_shape_reversion = true;
+  both_targets.expression_range = 0.1;
+  CHECK_THROWS_WITH(both_targets.validate(), Catch::Contains("expression_range"));
 }
 
 TEST_CASE("pose + expression: 300 generated frames stay in the reference's shape span, and a checkpoint reloads them", "[models][shape]") {
