@@ -83,7 +83,9 @@ SUHMO_SETTING(bool, bounded_state, false, unbounded(), Fixed,
 // held most of the generated implausible frames, docs/training.md); and a reference no training
 // frame resembles stays so as long as mean reversion pulls towards it. Measured against the train
 // mean shape, each coefficient keeps to the data's own range instead, on the side that leaves it,
-// and mean reversion pulls a coefficient beyond the range back to its end.
+// and mean reversion pulls a coefficient beyond the range back to its end. On the validation split
+// it cut the implausible frames, but it slowed G and met fewer bars on the test split, and the
+// references that fail there still fail (docs/training.md), so it is off in every preset.
 SUHMO_SETTING(double, expression_range, 0, closed_open(0, 0.5), Fixed,
               "pose_expression with the bounded state: each expression coefficient, measured against the train mean shape, "
               "keeps to its X and 1 - X quantiles over the training frames: a reference beyond them only moves back, and "
