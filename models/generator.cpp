@@ -283,19 +283,27 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
     }
     target_p_ = ad::tape().constant(target);
   } else if (expression_range_.defined()) {
-    // A reference beyond the data's range in some direction (a shape no training frame has) is
-    // pulled back to the range's end there; one inside it is its own target, as without a range.
-    Mat high, low;
-    expression_room(high, low);
+    // Each reference's room on either side: the distance to the data's range's end, a fifth of
+    // the bound at least (so a reference beyond the range still moves a little outwards and its
+    // state never sits at the bound, where the gradient vanishes) and the bound at most. A
+    // reference beyond the range in some direction (a shape no training frame has) is pulled back
+    // to the range's end there; one inside it is its own target, as without a range.
     const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
     const Eigen::MatrixXd range = expression_range_.value().cast<double>();
+    const auto bound = static_cast<double>(expression_bound_);
+    room_high_.resize(B, K);
+    room_low_.resize(B, K);
     MatMap target = ad::tape().new_value(B, kPoseDim + K);
     target = p;
     for (Index b = 0; b < B; ++b) {
       const Eigen::RowVectorXd g = expression_coefficients(shapes.row(b).cast<double>() - mean, basis);
       for (Index k = 0; k < K; ++k) {
+        const double high = std::clamp(range(1, k) - g[k], 0.2 * bound, bound);
+        const double low = std::clamp(g[k] - range(0, k), 0.2 * bound, bound);
+        room_high_(b, k) = Real(high);
+        room_low_(b, k) = Real(low);
         const double back = std::clamp(g[k], range(0, k), range(1, k)) - g[k];
-        target(b, kPoseDim + k) = Real(std::clamp(back, -0.9 * low(b, k), 0.9 * high(b, k)));
+        target(b, kPoseDim + k) = Real(std::clamp(back, -0.9 * low, 0.9 * high));
       }
     }
     target_p_ = ad::tape().constant(target);
@@ -345,11 +353,9 @@ Var Generator::pose_state_of(Var x) {
   if (expression_range_.defined()) {
     // bounded_state is on (ModelConfig::expression_range needs it): the fitted coefficients are
     // kept inside each side's room.
-    Mat high, low;
-    expression_room(high, low);
     for (Index b = 0; b < B; ++b)
       for (Index k = 0; k < K; ++k)
-        p(b, kPoseDim + k) = std::clamp(p(b, kPoseDim + k), Real(-0.999) * low(b, k), Real(0.999) * high(b, k));
+        p(b, kPoseDim + k) = std::clamp(p(b, kPoseDim + k), Real(-0.999) * room_low_(b, k), Real(0.999) * room_high_(b, k));
   }
   return ad::tape().constant(p);
 }
@@ -372,34 +378,11 @@ Var Generator::within_bound(Var p) const {
   }
   // a tanh(c / a) with the room a on the side of c's sign: continuous with slope 1 at c = 0, where
   // the two sides meet; the side is chosen from the value, so a is a constant of the step.
-  Mat high, low;
-  expression_room(high, low);
-  const Mat room = (coefficients.val().array() >= Real(0)).select(high.array(), low.array()).matrix();
+  const Mat room = (coefficients.val().array() >= Real(0)).select(room_high_.array(), room_low_.array()).matrix();
   const Mat inverse = room.cwiseInverse();
   Var a = ad::tape().constant(room);
   parts.push_back(ad::mul(a, ad::tanh(ad::mul(coefficients, ad::tape().constant(inverse)))));
   return ad::concat_cols(parts);
-}
-
-void Generator::expression_room(Mat& high, Mat& low) const {
-  const Index B = reference_shape_.rows(), K = expression_basis_.cols();
-  const auto bound = static_cast<double>(expression_bound_);
-  high = Mat::Constant(B, K, expression_bound_);
-  low = high;
-  if (!expression_range_.defined()) return;
-  const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
-  const Eigen::RowVectorXd mean = mean_shape_.value().cast<double>();
-  const Eigen::MatrixXd range = expression_range_.value().cast<double>();
-  // A fifth of the bound at least, so that a reference beyond the range still moves a little
-  // outwards and its state never sits at the bound, where the gradient vanishes.
-  const double least = 0.2 * bound;
-  for (Index b = 0; b < B; ++b) {
-    const Eigen::RowVectorXd g = expression_coefficients(reference_shape_.val().row(b).cast<double>() - mean, basis);
-    for (Index k = 0; k < K; ++k) {
-      high(b, k) = Real(std::clamp(range(1, k) - g[k], least, bound));
-      low(b, k) = Real(std::clamp(g[k] - range(0, k), least, bound));
-    }
-  }
 }
 
 Var Generator::decode(Var p) const {

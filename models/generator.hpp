@@ -80,10 +80,6 @@ class Generator {
   /// expression coefficients, and of the log-scale and rotation about the reference's in their
   /// within-track spreads; translation unchanged.
   Var within_bound(Var state) const;
-  /// The room (B, K) each reference has for its expression coefficients on the side of their
-  /// increase (`high`) and decrease: the bound, or with ModelConfig::expression_range the distance
-  /// to the end of the data's range on that side, kept between a fifth of the bound and the bound.
-  void expression_room(Mat& high, Mat& low) const;
   /// The frame of a state: within_bound(state) decoded, or with ModelConfig::bounded_state the
   /// state itself, which next_frame() has already bounded.
   Var decode(Var state) const;
@@ -102,6 +98,10 @@ class Generator {
   Var state_p_, start_p_, target_p_, reference_shape_, last_frame_;
   Mat kept_p_, kept_start_p_, kept_target_p_, kept_reference_shape_, kept_last_frame_;
   bool output_kept_ = false;
+  // With ModelConfig::expression_range: the room (B, K) each reference of the rollout has for its
+  // expression coefficients on the side of their increase and of their decrease, set by
+  // begin_output() (they depend on the references only).
+  Mat room_high_, room_low_;
   Real expression_bound_ = 0;  // ModelConfig::expression_bound
   bool bounded_state_ = false;  // ModelConfig::bounded_state
 };

@@ -60,6 +60,19 @@ double outside_shape_span(const Eigen::RowVectorXd& x, const Eigen::RowVectorXd&
   return (y - fitted).norm() / centred.norm();
 }
 
+/// Zeroes every weight of G's head and returns its output bias: a head that steps the state by
+/// that bias alone, so a test can push one coordinate by a constant.
+ad::Parameter constant_step_head(ad::ParamStore& store) {
+  ad::Parameter bias;
+  for (std::size_t i = 0; i < store.params().size(); ++i) {
+    const std::string& name = store.params()[i].name;
+    if (name.rfind("head", 0) != 0) continue;
+    store.param(i).value().setZero();
+    if (name.size() > 5 && name.compare(name.size() - 5, 5, ".bias") == 0) bias = store.param(i);
+  }
+  return bias;
+}
+
 }  // namespace
 
 TEST_CASE("shape model: a unit mean, orthogonal within-track directions, exact poses and fits", "[models][shape]") {
@@ -246,15 +259,8 @@ TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G s
     config.mean_reversion = 0.05;
     config.bounded_state = bounded;
     models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
-    // A head with zero weights and one bias steps the first coefficient by a constant.
     ad::ParamStore& store = trainer.generator().params();
-    ad::Parameter push;
-    for (std::size_t i = 0; i < store.params().size(); ++i) {
-      const std::string& name = store.params()[i].name;
-      if (name.rfind("head", 0) != 0) continue;
-      store.param(i).value().setZero();
-      if (name.size() > 5 && name.compare(name.size() - 5, 5, ".bias") == 0) push = store.param(i);
-    }
+    ad::Parameter push = constant_step_head(store);
     REQUIRE(push.defined());
     REQUIRE(push.cols() == 4 + config.expression_modes);
     const Mat mean = store.find("mean_shape").value();
@@ -325,13 +331,7 @@ TEST_CASE("expression range: the data's quantiles, and a reference beyond them o
     CHECK((measured - models::coefficient_range(frames_of(tracks), models::estimate_shape_model(frames_of(tracks), 3), 0.1))
               .cwiseAbs()
               .maxCoeff() < 1e-4);
-    ad::Parameter push;
-    for (std::size_t i = 0; i < store.params().size(); ++i) {
-      const std::string& name = store.params()[i].name;
-      if (name.rfind("head", 0) != 0) continue;
-      store.param(i).value().setZero();
-      if (name.size() > 5 && name.compare(name.size() - 5, 5, ".bias") == 0) push = store.param(i);
-    }
+    ad::Parameter push = constant_step_head(store);
     REQUIRE(push.defined());
     const Mat mean = store.find("mean_shape").value();
     const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
