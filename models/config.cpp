@@ -58,6 +58,8 @@ namespace {
 const std::vector<SettingRule<ModelConfig>>& model_rules() {
   static const std::vector<SettingRule<ModelConfig>> rules{
       {"min_window", "must be at most pred_len", [](const ModelConfig& c) { return c.min_window <= c.pred_len; }},
+      {"start_window", "needs windows random (the grid and the full window already begin at the start)",
+       [](const ModelConfig& c) { return !c.start_window || c.windows == WindowMode::Random; }},
       {"velocity_modes", "must be 0 with delta (velocity modes are defined for the velocity generator)",
        [](const ModelConfig& c) { return !(c.delta && c.velocity_modes > 0); }},
       {"mean_reversion", "must be 0 with delta (mean reversion is defined for the velocity generator)",

@@ -35,7 +35,8 @@ std::vector<Window> draw_windows(const ModelConfig& c, int length, nn::Rng& rng)
     case WindowMode::Random:
       for (int i = 0; i < c.windows_per_step; ++i) {
         int tau = uniform_int(rng, std::min(c.min_window, length), length);
-        w.push_back({uniform_int(rng, 0, length - tau), tau, Real(1) / static_cast<Real>(c.windows_per_step)});
+        const int start = c.start_window && i == 0 ? 0 : uniform_int(rng, 0, length - tau);
+        w.push_back({start, tau, Real(1) / static_cast<Real>(c.windows_per_step)});
       }
       break;
     case WindowMode::Grid: {

@@ -114,6 +114,13 @@ SUHMO_SETTING(WindowMode, windows, WindowMode::Random, unbounded(), Fixed,
               "discriminator windows: random (paper), grid (authors' code) or full (no multi-scale)")
 SUHMO_SETTING(int, windows_per_step, 2, closed(1, 64), Fixed, "random windows per D evaluation")
 SUHMO_SETTING(int, min_window, 5, closed(2, 1000), Fixed, "shortest window in frames (the paper's grid starts at 5)")
+// Uniform window starts cover a sequence's first frames least, and half of G's steps (a burn-in)
+// have no start in their windows at all: the step from the last observed frame to the first
+// generated ones, which every generation begins with, is judged least. One window at the
+// sequence's start (of a random length, so it holds the observed frames and the first generated
+// ones) shows D that transition in every step.
+SUHMO_SETTING(bool, start_window, false, unbounded(), Fixed,
+              "random windows: the first of each D evaluation begins at the sequence's first frame (not in the paper)")
 // The variational baselines (models/actor.hpp, models/hitdvae.hpp). Their widths are embed
 // (tokens) and hidden (feed-forward); pred_len is their training window (ACTOR: its positional
 // table).

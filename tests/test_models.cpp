@@ -3,6 +3,7 @@
 #include <Eigen/QR>
 #include <filesystem>
 #include <optional>
+#include <set>
 #include <unistd.h>
 
 #include "data/synth.hpp"
@@ -112,6 +113,28 @@ TEST_CASE("window draws stay inside the sequence and weigh to one", "[models]") 
   ModelConfig grid;
   grid.windows = models::WindowMode::Grid;
   REQUIRE(models::draw_windows(grid, 40, rng).size() == 18 + 7 + 3 + 1);  // tau 5, 10, 20, 40 at stride tau/2
+}
+
+TEST_CASE("start_window begins the first random window at the sequence's start, the others anywhere", "[models]") {
+  nn::Rng rng(5);
+  ModelConfig c;
+  c.start_window = true;
+  c.windows_per_step = 3;
+  std::set<int> first_lengths, other_starts;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<models::Window> w = models::draw_windows(c, 45, rng);
+    REQUIRE(w.size() == 3);
+    REQUIRE(w[0].start == 0);
+    first_lengths.insert(w[0].length);
+    for (std::size_t i = 1; i < w.size(); ++i) {
+      REQUIRE(w[i].start + w[i].length <= 45);
+      other_starts.insert(w[i].start);
+    }
+  }
+  REQUIRE(first_lengths.size() > 10);  // the first window's length is still drawn
+  REQUIRE(other_starts.size() > 10);
+  c.windows = models::WindowMode::Grid;
+  REQUIRE_THROWS_WITH(c.validate(), Catch::Matchers::Contains("start_window"));
 }
 
 TEST_CASE("a burn-in rollout continues the plain rollout and truncates the gradient", "[models]") {
