@@ -58,6 +58,8 @@ namespace {
 const std::vector<SettingRule<ModelConfig>>& model_rules() {
   static const std::vector<SettingRule<ModelConfig>> rules{
       {"min_window", "must be at most pred_len", [](const ModelConfig& c) { return c.min_window <= c.pred_len; }},
+      {"noise_dim", "must be 0 with the variational baselines (they have their own latents)",
+       [](const ModelConfig& c) { return c.noise_dim == 0 || !is_variational(c.variant); }},
       {"start_window", "needs windows random (the grid and the full window already begin at the start)",
        [](const ModelConfig& c) { return !c.start_window || c.windows == WindowMode::Random; }},
       {"velocity_modes", "must be 0 with delta (velocity modes are defined for the velocity generator)",

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <random>
 
 #include "autograd/ops.hpp"
 #include "models/actor.hpp"
@@ -53,7 +54,7 @@ Var integrate(const ModelConfig& c, Var x, Var velocity, Var x0) {
 RnnGenerator::RnnGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       init_(store_, "init", {2 * kFrameDim, 2 * c.hidden, 2 * c.hidden}, rng, {false, 0, nn::Init::TorchDefault, false}),
-      lstm_(store_, "lstm", frame_inputs(c) + (c.pair_g ? c.hidden : 0), c.hidden, rng),
+      lstm_(store_, "lstm", frame_inputs(c) + c.noise_dim + (c.pair_g ? c.hidden : 0), c.hidden, rng),
       head_(store_, "head", {c.hidden + frame_inputs(c), c.hidden, c.hidden, head_outputs(c)}, rng, head_options(c, Real(0.01))) {
   start_quiet(head_);
   add_constants(store_, c);
@@ -82,6 +83,7 @@ Var RnnGenerator::step(Var x, Var v) {
   frame_.assign({a, b});
   if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
   input_ = frame_;
+  if (config_.noise_dim > 0) input_.push_back(step_noise(x.rows()));
   if (config_.pair_g) input_.push_back(ad::pair_max(nn::lstm_hidden(state_)));
   state_ = lstm_.step(ad::concat_cols(input_), state_);
   frame_.insert(frame_.begin(), nn::lstm_hidden(state_));
@@ -102,7 +104,7 @@ void RnnGenerator::keep_state_off_tape() {
 TransformerGenerator::TransformerGenerator(const ModelConfig& c, nn::Rng& rng)
     : config_(c),
       velocity_input_scale_(static_cast<Real>(c.velocity_scale > 0 ? c.velocity_scale : 1.0)),
-      embed_(store_, "embed", frame_inputs(c), c.embed, rng),
+      embed_(store_, "embed", frame_inputs(c) + c.noise_dim, c.embed, rng),
       self_att_(store_, "self_attention", c.embed, rng),
       cross_att_(store_, "cross_attention", c.embed, rng),
       ln_self_(store_, "ln_self", c.embed),
@@ -178,7 +180,14 @@ Var TransformerGenerator::step(Var x, Var v) {
   // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
   frame_.assign({x, ad::scale(v, velocity_input_scale_)});
   if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
-  Var z = embed_(ad::concat_cols(frame_));
+  Var z;
+  if (config_.noise_dim > 0) {  // the embedding's input only: the head's skip input stays [x, s v]
+    frame_.push_back(step_noise(x.rows()));
+    z = embed_(ad::concat_cols(frame_));
+    frame_.pop_back();
+  } else {
+    z = embed_(ad::concat_cols(frame_));
+  }
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));
@@ -205,6 +214,29 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     expression_bound_ = static_cast<Real>(c.expression_bound);
     bounded_state_ = c.bounded_state;
   }
+  noise_dim_ = c.noise_dim;
+}
+
+void Generator::seed_step_noise(std::uint64_t seed, Index first, Index total) {
+  ad::check_shape(first >= 0 && total >= 0 && (total == 0 || first < total), "seed_step_noise",
+                  "needs 0 <= first < total (or total 0 for the rollout's own rows)");
+  noise_.seed(seed);
+  noise_first_ = first;
+  noise_total_ = total;
+}
+
+Var Generator::step_noise(Index rows) {
+  if (noise_dim_ == 0) return Var();
+  const Index total = noise_total_ > 0 ? noise_total_ : rows;
+  ad::check_shape(noise_first_ + rows <= total, "Generator", "the batch share is outside the noise rows (seed_step_noise)");
+  MatMap z = ad::tape().new_value(rows, noise_dim_);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (Index r = 0; r < total; ++r)  // every row is drawn, so each share sees its own rows of one draw
+    for (Index j = 0; j < noise_dim_; ++j) {
+      const double value = normal(noise_);
+      if (r >= noise_first_ && r < noise_first_ + rows) z(r - noise_first_, j) = static_cast<Real>(value);
+    }
+  return ad::tape().constant(z);
 }
 
 void Generator::set_shape_model(const Mat& mean_shape, const Mat& basis, const Mat& pose_spread) {

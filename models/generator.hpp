@@ -38,10 +38,14 @@ class Generator {
   /// follow with gradients enabled: the burn-in of rollout(). Gradients stop at the boundary.
   virtual void detach_history() = 0;
   virtual ad::ParamStore& params() = 0;
-  /// Seeds the latent noise of generation. The variational baselines sample their latents from
-  /// a generator of their own seeded here (so a seeded `suhmo generate` repeats itself); SUHMo's
-  /// generators have no noise.
-  virtual void seed_noise(std::uint64_t /*seed*/) {}
+  /// Seeds the noise of generation (a seeded `suhmo generate` repeats itself). The variational
+  /// baselines sample their latents from it; SUHMo's generators draw their per-step noise input
+  /// (ModelConfig::noise_dim) from it, for rows 0.. of the batch.
+  virtual void seed_noise(std::uint64_t seed) { seed_step_noise(seed, 0, 0); }
+  /// Seeds the per-step noise input and says which rows of a batch this G runs: every step draws
+  /// `total` rows of noise (0: the rollout's own) and uses rows [first, first + B), so that the
+  /// processes of a data-parallel run, each with its share of the batch, draw one batch's noise.
+  void seed_step_noise(std::uint64_t seed, Index first, Index total);
   /// Sets the velocity modes (ModelConfig::velocity_modes): (136, K), orthonormal columns.
   void set_velocity_basis(const Mat& basis);
   /// Sets the shape model of the pose + expression output space (models/shape_model.hpp): the
@@ -69,6 +73,9 @@ class Generator {
   Var next_frame(const ModelConfig& c, Var x, Var out, Var x0);
   void begin_output(const ModelConfig& c, Var x0);
   void keep_output_off_tape();
+  /// This step's noise input, (B, noise_dim) standard normal, a constant; undefined when
+  /// noise_dim is 0.
+  Var step_noise(Index rows);
 
  private:
   /// The head's output as a velocity: itself, or its combination of the velocity modes.
@@ -102,11 +109,15 @@ class Generator {
   // expression coefficients on the side of their increase and of their decrease, set by
   // begin_output() (they depend on the references only).
   Mat room_high_, room_low_;
+  Index noise_dim_ = 0;  // ModelConfig::noise_dim
+  nn::Rng noise_{1};
+  Index noise_first_ = 0, noise_total_ = 0;  // seed_step_noise()
   Real expression_bound_ = 0;  // ModelConfig::expression_bound
   bool bounded_state_ = false;  // ModelConfig::bounded_state
 };
 
-/// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]); learned
+/// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]; with noise_dim
+/// also a fresh noise vector); learned
 /// initial state MLP([x0, v0]) -> [h0 | c0]; head MLP([h, x, v]) -> velocity (delta: offset).
 /// With ModelConfig::anchor_input, x - x0 joins both the LSTM input and the head input.
 class RnnGenerator final : public Generator {
@@ -131,7 +142,7 @@ class RnnGenerator final : public Generator {
 };
 
 /// Transformer generator: embedding of [x, s v] (s = ModelConfig::velocity_scale; with the
-/// anchor also x - x0), causal self-attention, batch-cross attention to the partner (keys from
+/// anchor also x - x0; with noise_dim a fresh noise vector), causal self-attention, batch-cross attention to the partner (keys from
 /// the partner's post-self-attention states), feed-forward, post-LayerNorm, no positional
 /// encoding; head MLP on [y, x, s v] (head_skip; else y) -> velocity. Decoding uses key/value
 /// memories: on the tape for training (differentiable), KV caches for generation; with an

@@ -24,6 +24,12 @@ SUHMO_SETTING(int, max_observed, 5, closed(1, 50), Fixed,
 SUHMO_SETTING(bool, learned_init, true, unbounded(), Fixed,
               "RNN G: initial state from an MLP of the first frame (authors' code); false: zeros")
 SUHMO_SETTING(bool, pair_g, true, unbounded(), Fixed, "pair mixing in G; false: the one-sample G ablation")
+// The paper's G has no noise input (the authors' code: noise_prop = 0): samples of one reference
+// differ only through the partner, whose influence through the pair mixing takes 10-20 frames to
+// grow, so every sample begins with the same motion. Fresh Gaussian noise at each step lets the
+// samples differ from the first generated frame on.
+SUHMO_SETTING(int, noise_dim, 0, closed(0, 1024), Fixed,
+              "SUHMo G: width of a standard normal noise input drawn at every step (0 = none, as in the paper)")
 SUHMO_SETTING(bool, joint_d, true, unbounded(), Fixed, "joint pair D; false: the one-sample D ablation (a second marginal D)")
 SUHMO_SETTING(bool, delta, false, unbounded(), Fixed, "baseline: G gives offsets from the first frame instead of velocities (rnn)")
 SUHMO_SETTING(bool, adversarial, true, unbounded(), Fixed, "train with the discriminators; false: the L2-only baseline")

@@ -145,6 +145,13 @@ Var Trainer::initial_velocity(const RealBatch& real) const {
   return ad::tape().constant(zero);
 }
 
+void Trainer::seed_generator_noise(int step_kind) {
+  // A function of the seed, the iteration and the step: a resumed run draws the same noise, and
+  // every process of a data-parallel run draws the whole batch's.
+  const std::uint64_t seed = (train_.seed + 1) * 0x9E3779B97F4A7C15ULL ^ (static_cast<std::uint64_t>(iteration_) * 2 + step_kind);
+  generator_->seed_step_noise(seed, share_.first, train_.batch);
+}
+
 int Trainer::draw_burn_in() {
   if (train_.burn_in == 0 || !data::bernoulli(data_rng_, train_.burn_in_share)) return 0;
   return 2 + static_cast<int>(data::uniform_index(data_rng_, static_cast<std::uint64_t>(train_.burn_in - 1)));
@@ -180,6 +187,7 @@ double Trainer::discriminator_step(StepStats& stats) {
   std::vector<Var> fake_positions;
   {
     ad::NoGrad no_grad;  // the D step does not differentiate through G
+    seed_generator_noise(0);
     Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
     fake_positions = fake_sequence(real, r, burn_in);
   }
@@ -237,6 +245,7 @@ void Trainer::generator_step(StepStats& stats) {
   stats.burn_in = burn_in;
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
   generator_->params().zero_grad();
+  seed_generator_noise(1);
   Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
   const std::vector<Var> fake_positions = fake_sequence(real, r, burn_in);
   std::vector<Var> fake_features = sequence_features(fake_positions);

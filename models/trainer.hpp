@@ -62,6 +62,8 @@ class Trainer final : public ModelTrainer {
     int observed;
   };
   RealBatch draw_batch();
+  /// Seeds G's per-step noise input for this iteration's D step (0) or G step (1).
+  void seed_generator_noise(int step_kind);
   /// The velocity G is given at the first observed frame (TrainConfig::start_at_rest).
   Var initial_velocity(const RealBatch& real) const;
   int draw_burn_in();

@@ -39,19 +39,22 @@ Var stack(const std::vector<Var>& v) { return concat_rows(v); }
 
 TEST_CASE("both generators pass the gradient check", "[gradcheck][models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
-    for (int wiring = 0; wiring < 3; ++wiring) {  // paired, one-sample, paired with the anchor input
+    // paired, one-sample, paired with the anchor input, paired with a noise input
+    for (int wiring = 0; wiring < 4; ++wiring) {
       const bool pair_g = wiring != 1;
       ModelConfig c = tiny(variant);
       c.pair_g = pair_g;
       c.anchor_input = wiring == 2;
       c.mean_reversion = wiring == 2 ? 0.1 : 0.0;
+      c.noise_dim = wiring == 3 ? 3 : 0;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       std::mt19937_64 data_rng(5);
       std::vector<Mat> in = frames(2, 4, data_rng);  // two observed frames; v0 is their difference
       std::string name = std::string(models::to_string(variant)) + (pair_g ? " G" : " G (one-sample)") +
-                         (c.anchor_input ? " (anchor input, mean reversion)" : "");
+                         (c.anchor_input ? " (anchor input, mean reversion)" : "") + (c.noise_dim > 0 ? " (noise input)" : "");
       test::check_module(name, g->params(), in, [&](const std::vector<Var>& x) {
+        g->seed_noise(4);  // every evaluation sees the same noise
         models::Rollout r = models::rollout(*g, {x[0], x[1]}, sub(x[1], x[0]), 3);
         std::vector<Var> out = r.positions;
         out.insert(out.end(), r.reconstruction.begin(), r.reconstruction.end());
@@ -269,6 +272,43 @@ TEST_CASE("the pair wiring: the partner changes the output unless G is one-sampl
   }
 }
 
+TEST_CASE("the noise input: samples of one reference differ from the first frame, a seed repeats them", "[models]") {
+  for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
+    ModelConfig c = tiny(variant);
+    c.pair_g = false;  // rows independent, so a share of the batch can be run alone
+    c.noise_dim = 3;
+    nn::Rng rng(13);
+    auto g = models::make_generator(c, rng);
+    std::mt19937_64 data_rng(14);
+    Mat one = frames(1, 1, data_rng)[0];
+    Mat x(4, 136);
+    for (int r = 0; r < 4; ++r) x.row(r) = one;  // one reference, four samples
+    auto first_frames = [&](const Mat& batch, std::uint64_t seed, Index first, Index total) {
+      NoGrad ng;
+      TapeScope scope;
+      g->seed_step_noise(seed, first, total);
+      models::Rollout r = models::rollout(*g, {tape().constant(batch)}, tape().constant(Mat::Zero(batch.rows(), 136)), 3);
+      return Mat(r.positions[1].val());
+    };
+    INFO(models::to_string(variant));
+    const Mat a = first_frames(x, 7, 0, 0);
+    CHECK((a.row(0) - a.row(1)).cwiseAbs().maxCoeff() > 1e-6);  // the first generated frame already differs
+    CHECK((first_frames(x, 7, 0, 0) - a).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((first_frames(x, 8, 0, 0) - a).cwiseAbs().maxCoeff() > 1e-6);
+    // Rows 2..3 run alone as the share [2, 4) of the batch: the same noise as in the whole batch
+    // (up to float32 rounding of products over fewer rows; another draw moves them by 1e-3).
+    CHECK((first_frames(x.bottomRows(2), 7, 2, 4) - a.bottomRows(2)).cwiseAbs().maxCoeff() < 1e-6);
+    CHECK((first_frames(x.bottomRows(2), 7, 0, 4) - a.bottomRows(2)).cwiseAbs().maxCoeff() > 1e-5);
+    REQUIRE_THROWS(first_frames(x.bottomRows(2), 7, 3, 4));  // rows 3..4 of a draw of 4
+    c.noise_dim = 0;
+    nn::Rng rng0(13);
+    g = models::make_generator(c, rng0);
+    const Mat still = first_frames(x, 7, 0, 0);
+    CHECK((still.row(0) - still.row(1)).cwiseAbs().maxCoeff() == 0.0);  // without noise G is deterministic
+    CHECK((first_frames(x, 8, 0, 0) - still).cwiseAbs().maxCoeff() == 0.0);
+  }
+}
+
 TEST_CASE("L2 alone drives one sequence's error near zero", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
   c.hidden = 16;
@@ -358,6 +398,7 @@ TEST_CASE("a tiny end-to-end run trains with finite losses and generates the rig
 TEST_CASE("a resumed run gives the same losses as an uninterrupted one", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
   c.spectral_norm_d = true;  // its u vectors are state that must survive the checkpoint
+  c.noise_dim = 2;           // drawn from a seed of the iteration: the same after the resume
   for (int burn_in : {0, 6}) {
     models::TrainConfig training = suhmo::testing::tiny_training_config();
     training.burn_in = burn_in;

@@ -29,7 +29,8 @@ constexpr double kTolerance = 2e-4;
 constexpr int kIterations = 20;
 
 /// A small model with every part that touches the batch's rows on: spectral norm, pairs, D
-/// augmentation with noise, burn-in, velocity moments (a batch statistic), the weight average.
+/// augmentation with noise, burn-in, velocity moments (a batch statistic), the weight average,
+/// G's noise input (one batch's draw shared out).
 struct Setup {
   models::ModelConfig model;
   models::TrainConfig train;
@@ -46,6 +47,7 @@ Setup setup(models::Variant variant) {
   s.model.max_observed = 3;
   s.model.min_window = 3;
   s.model.velocity_modes = 4;
+  s.model.noise_dim = 2;
   s.train.batch = 8;
   s.train.d_augment = 0.5;
   s.train.d_augment_noise = 1e-3;
