@@ -3,13 +3,17 @@
 SUHMO_BEGIN
 namespace losses {
 
-Var stacked_velocities(const std::vector<Var>& positions) {
-  ad::check_shape(positions.size() >= 2, "stacked_velocities", "needs at least two frames");
+Var stacked_displacements(const std::vector<Var>& positions, int lag) {
+  ad::check_shape(lag >= 1 && positions.size() > static_cast<std::size_t>(lag), "stacked_displacements",
+                  "needs lag >= 1 and more than lag frames");
+  const auto l = static_cast<std::size_t>(lag);
   std::vector<Var> v;
-  v.reserve(positions.size() - 1);
-  for (std::size_t t = 1; t < positions.size(); ++t) v.push_back(ad::sub(positions[t], positions[t - 1]));
+  v.reserve(positions.size() - l);
+  for (std::size_t t = l; t < positions.size(); ++t) v.push_back(ad::sub(positions[t], positions[t - l]));
   return ad::concat_rows(v);
 }
+
+Var stacked_velocities(const std::vector<Var>& positions) { return stacked_displacements(positions, 1); }
 
 Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across) {
   ad::check_shape(velocities.cols() == directions.rows() && real_moments.rows() == 1 && real_moments.cols() == directions.cols(),

@@ -26,7 +26,10 @@ namespace losses {
 
 using ad::Var;
 
-/// Per-frame velocities x_t - x_{t-1} of a list of positions (B, 136), stacked: (B (T-1), 136).
+/// Displacements over `lag` frames, x_t - x_{t-lag}, of a list of positions (B, 136), stacked:
+/// (B (T-lag), 136). Lag 1 gives the per-frame velocities.
+Var stacked_displacements(const std::vector<Var>& positions, int lag);
+/// Per-frame velocities x_t - x_{t-1}: stacked_displacements(positions, 1).
 Var stacked_velocities(const std::vector<Var>& positions);
 
 /// L above. `directions` (D, K) and `real_moments` (1, K, all > 0) are constants. m and mu are

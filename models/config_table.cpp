@@ -91,10 +91,15 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Texts before version 10 bound the expression symmetrically about the reference.
   if (version < 10 && kind == ConfigKind::Model) kv.emplace("expression_range", "0");
-  // Texts before version 11 draw every random window's start uniformly and have no noise input.
+  // Texts before version 11 draw every random window's start uniformly, have no noise input and
+  // no travel term.
   if (version < 11 && kind == ConfigKind::Model) {
     kv.emplace("start_window", "0");
     kv.emplace("noise_dim", "0");
+  }
+  if (version < 11 && kind == ConfigKind::Train) {
+    kv.emplace("lambda_travel", "0");
+    kv.emplace("travel_lag", "10");
   }
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }

@@ -19,6 +19,13 @@ SUHMO_SETTING(double, lambda_rec, 0, at_least(0), Fixed,
 SUHMO_SETTING(double, lambda_speed, 0, at_least(0), Fixed,
               "weight of the velocity moment-matching term: the mean and second moment of G's velocities along the data's "
               "principal directions are pulled to the data's (not in the paper; 0 = off)")
+// The same moments for displacements over `travel_lag` frames, x_{t+L} - x_t: matched per-frame
+// velocities alone are met by motion that goes back and forth (measured: generated 40-frame windows
+// move at the real speed yet travel half as far), the lagged ones ask for motion that travels.
+SUHMO_SETTING(double, lambda_travel, 0, at_least(0), Fixed,
+              "weight of the travel term: velocity moment matching applied to displacements over travel_lag frames (not in "
+              "the paper; 0 = off)")
+SUHMO_SETTING(int, travel_lag, 10, closed(2, 1000), Fixed, "frames between the two ends of the travel term's displacements")
 // losses/velocity_moments.hpp, displacement_mean_matching: G moves every reference by one common
 // offset, which neither D nor the velocity term penalises. At weight 1 the term lowered the
 // implausible share on the validation split; the offset itself stays (docs/training.md).

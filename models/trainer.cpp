@@ -47,6 +47,22 @@ VelocityStatistics velocity_statistics(int modes, const data::WindowSampler& sam
           (eig.eigenvalues().tail(modes).reverse().transpose() / count).cast<Real>()};
 }
 
+/// The second moment of displacements over `lag` frames, x_{t+lag} − x_t, of training windows
+/// along each of `directions` (136, K): the travel term's target.
+Mat lagged_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed, int lag) {
+  data::Rng rng(seed);
+  Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(directions.cols());
+  double count = 0;
+  const Eigen::MatrixXd p = directions.cast<double>();
+  for (int batch = 0; batch < 8; ++batch)
+    for (const TrackMatrix& w : sampler.sample(32, rng))
+      for (Eigen::Index t = lag; t < w.rows(); ++t) {
+        sum += ((w.row(t) - w.row(t - lag)) * p).array().square().matrix();
+        count += 1;
+      }
+  return (sum / count).cwiseMax(1e-12).cast<Real>();
+}
+
 /// The mean squared displacement x_t − x_0 of training windows along each of `directions`
 /// (136, K), over every frame after the first: the batch-mean displacement term's unit.
 Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed) {
@@ -73,6 +89,8 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   estimate_feature_scales(model_, sampler_, train.seed + 1);
   model_.validate();
   train_.validate();
+  if (train_.lambda_travel > 0 && train_.travel_lag > model_.pred_len)
+    throw SettingError("travel_lag", "must be at most pred_len (" + std::to_string(model_.pred_len) + ") with lambda_travel > 0");
   parallel_ = parallel;
   share_ = parallel_ ? batch_share(train_.batch, parallel_->rank(), parallel_->size()) : BatchShare{0, train_.batch};
   generator_ = make_generator(model_, rng_);
@@ -101,11 +119,12 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   // G's velocity modes and the moment-matching term use the same directions (same windows), or
   // 24 of them without modes; measured once.
   // The batch-mean displacement term uses them too, with the windows' displacement moments.
-  if (model_.velocity_modes > 0 || train_.lambda_speed > 0 || train_.lambda_offset > 0) {
+  if (model_.velocity_modes > 0 || train_.lambda_speed > 0 || train_.lambda_offset > 0 || train_.lambda_travel > 0) {
     VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
     if (model_.velocity_modes > 0) generator_->set_velocity_basis(s.directions);
     if (train_.lambda_offset > 0) offset_moments_ = displacement_moments(s.directions, sampler_, train.seed + 2);
-    if (train_.lambda_speed > 0 || train_.lambda_offset > 0) {
+    if (train_.lambda_travel > 0) travel_moments_ = lagged_moments(s.directions, sampler_, train.seed + 2, train_.travel_lag);
+    if (train_.lambda_speed > 0 || train_.lambda_offset > 0 || train_.lambda_travel > 0) {
       speed_directions_ = std::move(s.directions);
       speed_moments_ = std::move(s.moments);
     }
@@ -286,6 +305,17 @@ void Trainer::generator_step(StepStats& stats) {
                                                  speed_directions_, speed_moments_, across_processes);
     stats.g_speed = speed.val()(0, 0);
     loss = ad::add(loss, ad::scale(speed, static_cast<Real>(train_.lambda_speed)));
+  }
+  if (train_.lambda_travel > 0) {
+    ad::ProcessMean across_processes;
+    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
+    // As the velocity term: the graded frames and the frame before them.
+    const auto from = static_cast<std::ptrdiff_t>(fake_positions.size()) - model_.pred_len - 1;
+    Var travel = losses::velocity_moment_matching(
+        losses::stacked_displacements({fake_positions.begin() + from, fake_positions.end()}, train_.travel_lag), speed_directions_,
+        travel_moments_, across_processes);
+    stats.g_travel = travel.val()(0, 0);
+    loss = ad::add(loss, ad::scale(travel, static_cast<Real>(train_.lambda_travel)));
   }
   if (train_.lambda_offset > 0) {
     ad::ProcessMean across_processes;

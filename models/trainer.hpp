@@ -85,6 +85,7 @@ class Trainer final : public ModelTrainer {
   losses::DiscriminatorAugment d_augment_;
   Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
   Mat offset_moments_;                    ///< (1, K): the batch-mean displacement term's unit; empty when it is off
+  Mat travel_moments_;                    ///< (1, K): the travel term's target; empty when it is off
   std::int64_t iteration_ = 0;
   DataParallel* parallel_ = nullptr;
   BatchShare share_;  ///< this process's rows of each batch

@@ -536,6 +536,43 @@ TEST_CASE("batch-mean displacement: free for offsets that cancel, a shared offse
       {test::randn(6, 136, rng, 0.02), test::randn(6, 136, rng, 0.02)});
 }
 
+TEST_CASE("the travel term: displacements over a lag, their gradient, and a trainer that applies it", "[gradcheck][models]") {
+  std::mt19937_64 rng(19);
+  std::vector<Mat> x;
+  for (int t = 0; t < 6; ++t) x.push_back(test::randn(2, 136, rng, 0.02));
+  {
+    std::vector<Var> positions;
+    for (const Mat& m : x) positions.push_back(tape().constant(m));
+    const Mat lagged = losses::stacked_displacements(positions, 3).val();
+    REQUIRE(lagged.rows() == 3 * 2);
+    for (int t = 3; t < 6; ++t) CHECK((lagged.middleRows(2 * (t - 3), 2) - (x[t] - x[t - 3])).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((losses::stacked_displacements(positions, 1).val() - losses::stacked_velocities(positions).val()).cwiseAbs().maxCoeff() == 0.0);
+    REQUIRE_THROWS(losses::stacked_displacements(positions, 6));
+    tape().clear();
+  }
+  Mat directions = Eigen::HouseholderQR<Mat>(test::randn(136, 136, rng)).householderQ() * Mat::Identity(136, 4);
+  const Mat moments = Mat::Constant(1, 4, 4e-4);
+  REQUIRE_GRADCHECK(
+      "velocity_moment_matching of stacked_displacements (lag 2)",
+      [&](const std::vector<Var>& in) {
+        return losses::velocity_moment_matching(losses::stacked_displacements({in[0], in[1], in[2], in[3]}, 2), directions, moments);
+      },
+      {x[0], x[1], x[2], x[3]});
+  // Part of G's loss, reported in the step's statistics; a lag beyond the generated frames is refused.
+  auto first_step = [](double lambda_travel, int lag) {
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
+    training.lambda_travel = lambda_travel;
+    training.travel_lag = lag;
+    models::Trainer trainer(tiny(models::Variant::Rnn), training, suhmo::testing::tiny_tracks());
+    return trainer.step();
+  };
+  const models::StepStats with = first_step(1.0, 3), without = first_step(0.0, 3);
+  CHECK(with.g_travel > 0.0);  // an untrained G starts almost still
+  CHECK(without.g_travel == 0.0);
+  CHECK(with.g_loss == Approx(without.g_loss + with.g_travel).epsilon(1e-4));
+  REQUIRE_THROWS_WITH(first_step(1.0, 5), Catch::Matchers::Contains("travel_lag"));  // tiny pred_len is 4
+}
+
 TEST_CASE("training with velocity moment matching stays finite and reports the term", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     for (int modes : {0, 4}) {
