@@ -117,8 +117,8 @@ class Generator {
 };
 
 /// LSTM generator. Input [x, v, batch-pool(h_prev)] (delta: [x - x0, x0, pool]; with noise_dim
-/// also a fresh noise vector); learned
-/// initial state MLP([x0, v0]) -> [h0 | c0]; head MLP([h, x, v]) -> velocity (delta: offset).
+/// also a fresh noise vector); learned initial state MLP([x0, v0]) -> [h0 | c0]; head MLP([h, x,
+/// v]) -> velocity (delta: offset).
 /// With ModelConfig::anchor_input, x - x0 joins both the LSTM input and the head input.
 class RnnGenerator final : public Generator {
  public:
@@ -142,8 +142,9 @@ class RnnGenerator final : public Generator {
 };
 
 /// Transformer generator: embedding of [x, s v] (s = ModelConfig::velocity_scale; with the
-/// anchor also x - x0; with noise_dim a fresh noise vector), causal self-attention, batch-cross attention to the partner (keys from
-/// the partner's post-self-attention states), feed-forward, post-LayerNorm, no positional
+/// anchor also x - x0; with noise_dim a fresh noise vector), causal self-attention, batch-cross
+/// attention to the partner (keys from the partner's post-self-attention states), feed-forward,
+/// post-LayerNorm, no positional
 /// encoding; head MLP on [y, x, s v] (head_skip; else y) -> velocity. Decoding uses key/value
 /// memories: on the tape for training (differentiable), KV caches for generation; with an
 /// attention window both hold the last attention_window steps, so a frame costs O(window).

@@ -26,8 +26,9 @@ SUHMO_SETTING(bool, learned_init, true, unbounded(), Fixed,
 SUHMO_SETTING(bool, pair_g, true, unbounded(), Fixed, "pair mixing in G; false: the one-sample G ablation")
 // The paper's G has no noise input (the authors' code: noise_prop = 0): samples of one reference
 // differ only through the partner, whose influence through the pair mixing takes 10-20 frames to
-// grow, so every sample begins with the same motion. Fresh Gaussian noise at each step lets the
-// samples differ from the first generated frame on.
+// grow, so every sample begins with the same motion. Fresh Gaussian noise at each step would let
+// them differ from the first generated frame on; measured, G learns to ignore it there and FMD_40
+// gets worse (docs/training.md), so it is off in every preset.
 SUHMO_SETTING(int, noise_dim, 0, closed(0, 1024), Fixed,
               "SUHMo G: width of a standard normal noise input drawn at every step (0 = none, as in the paper)")
 SUHMO_SETTING(bool, joint_d, true, unbounded(), Fixed, "joint pair D; false: the one-sample D ablation (a second marginal D)")
@@ -124,7 +125,8 @@ SUHMO_SETTING(int, min_window, 5, closed(2, 1000), Fixed, "shortest window in fr
 // have no start in their windows at all: the step from the last observed frame to the first
 // generated ones, which every generation begins with, is judged least. One window at the
 // sequence's start (of a random length, so it holds the observed frames and the first generated
-// ones) shows D that transition in every step.
+// ones) shows D that transition in every step. Measured: FMD_40 worse (docs/training.md); off in
+// every preset.
 SUHMO_SETTING(bool, start_window, false, unbounded(), Fixed,
               "random windows: the first of each D evaluation begins at the sequence's first frame (not in the paper)")
 // The variational baselines (models/actor.hpp, models/hitdvae.hpp). Their widths are embed

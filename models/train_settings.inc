@@ -22,6 +22,8 @@ SUHMO_SETTING(double, lambda_speed, 0, at_least(0), Fixed,
 // The same moments for displacements over `travel_lag` frames, x_{t+L} - x_t: matched per-frame
 // velocities alone are met by motion that goes back and forth (measured: generated 40-frame windows
 // move at the real speed yet travel half as far), the lagged ones ask for motion that travels.
+// Measured: better on the validation split, fewer bars on the test split (docs/training.md); off
+// in every preset.
 SUHMO_SETTING(double, lambda_travel, 0, at_least(0), Fixed,
               "weight of the travel term: velocity moment matching applied to displacements over travel_lag frames (not in "
               "the paper; 0 = off)")

@@ -47,37 +47,34 @@ VelocityStatistics velocity_statistics(int modes, const data::WindowSampler& sam
           (eig.eigenvalues().tail(modes).reverse().transpose() / count).cast<Real>()};
 }
 
-/// The second moment of displacements over `lag` frames, x_{t+lag} − x_t, of training windows
-/// along each of `directions` (136, K): the travel term's target.
-Mat lagged_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed, int lag) {
+/// The mean square along each of `directions` (136, K) of the differences x_t − x_{earlier(t)} of
+/// training windows, for every t >= first.
+template <class Earlier>
+Mat difference_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed, Eigen::Index first,
+                       Earlier earlier) {
   data::Rng rng(seed);
   Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(directions.cols());
   double count = 0;
   const Eigen::MatrixXd p = directions.cast<double>();
   for (int batch = 0; batch < 8; ++batch)
     for (const TrackMatrix& w : sampler.sample(32, rng))
-      for (Eigen::Index t = lag; t < w.rows(); ++t) {
-        sum += ((w.row(t) - w.row(t - lag)) * p).array().square().matrix();
+      for (Eigen::Index t = first; t < w.rows(); ++t) {
+        sum += ((w.row(t) - w.row(earlier(t))) * p).array().square().matrix();
         count += 1;
       }
   return (sum / count).cwiseMax(1e-12).cast<Real>();
 }
 
-/// The mean squared displacement x_t − x_0 of training windows along each of `directions`
-/// (136, K), over every frame after the first: the batch-mean displacement term's unit.
-Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed) {
-  data::Rng rng(seed);
-  Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(directions.cols());
-  double count = 0;
-  const Eigen::MatrixXd p = directions.cast<double>();
-  for (int batch = 0; batch < 8; ++batch)
-    for (const TrackMatrix& w : sampler.sample(32, rng))
-      for (Eigen::Index t = 1; t < w.rows(); ++t) {
-        sum += ((w.row(t) - w.row(0)) * p).array().square().matrix();
-        count += 1;
-      }
-  return (sum / count).cwiseMax(1e-12).cast<Real>();
+/// Displacements over `lag` frames, x_{t+lag} − x_t: the travel term's target.
+Mat lagged_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed, int lag) {
+  return difference_moments(directions, sampler, seed, lag, [lag](Eigen::Index t) { return t - lag; });
 }
+
+/// Displacements x_t − x_0, over every frame after the first: the batch-mean displacement term's unit.
+Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampler, std::uint64_t seed) {
+  return difference_moments(directions, sampler, seed, 1, [](Eigen::Index) { return Eigen::Index{0}; });
+}
+
 }  // namespace
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
