@@ -36,6 +36,7 @@
 #include "io/dir_lock.hpp"
 #include "io/memory.hpp"
 #include "models/model_trainer.hpp"
+#include "models/trainer.hpp"
 #include "models/vae_trainer.hpp"
 
 namespace suhmo::cli {
@@ -343,7 +344,10 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
   try {
     run.model.validate();
     run.train.validate();
-    if (models::is_variational(run.model.variant)) models::validate_for_vae(run.train);
+    if (models::is_variational(run.model.variant))
+      models::validate_for_vae(run.train);
+    else
+      models::validate_for_gan(run.model, run.train);
   } catch (const models::SettingError& e) {
     throw usage_error(e);
   }

@@ -77,6 +77,11 @@ Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampl
 
 }  // namespace
 
+void validate_for_gan(const ModelConfig& model, const TrainConfig& train) {
+  if (train.lambda_travel > 0 && train.travel_lag > model.pred_len)
+    throw SettingError("travel_lag", "must be at most pred_len (" + std::to_string(model.pred_len) + ") with lambda_travel > 0");
+}
+
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
     : model_(model),
       train_(train),
@@ -86,8 +91,7 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   estimate_feature_scales(model_, sampler_, train.seed + 1);
   model_.validate();
   train_.validate();
-  if (train_.lambda_travel > 0 && train_.travel_lag > model_.pred_len)
-    throw SettingError("travel_lag", "must be at most pred_len (" + std::to_string(model_.pred_len) + ") with lambda_travel > 0");
+  validate_for_gan(model_, train_);
   parallel_ = parallel;
   share_ = parallel_ ? batch_share(train_.batch, parallel_->rank(), parallel_->size()) : BatchShare{0, train_.batch};
   generator_ = make_generator(model_, rng_);

@@ -24,6 +24,10 @@
 SUHMO_BEGIN
 namespace models {
 
+/// The rules between the model's and the GAN training's settings (the trainer checks them too):
+/// throws SettingError naming the setting.
+void validate_for_gan(const ModelConfig& model, const TrainConfig& train);
+
 /// The discriminators' mean scores on real windows (hinge: a D sure of its data scores >= 1).
 struct RealScores {
   double frame = 0, marginal = 0, joint = 0;
