@@ -180,14 +180,10 @@ Var TransformerGenerator::step(Var x, Var v) {
   // input scaling): unscaled, the embedding barely sees them and G learns to stand still.
   frame_.assign({x, ad::scale(v, velocity_input_scale_)});
   if (uses_anchor(config_)) frame_.push_back(ad::sub(x, x0_));
-  Var z;
-  if (config_.noise_dim > 0) {  // the embedding's input only: the head's skip input stays [x, s v]
-    frame_.push_back(step_noise(x.rows()));
-    z = embed_(ad::concat_cols(frame_));
-    frame_.pop_back();
-  } else {
-    z = embed_(ad::concat_cols(frame_));
-  }
+  // The noise is the embedding's input only: the head's skip input stays [x, s v (, x - x0)].
+  if (config_.noise_dim > 0) frame_.push_back(step_noise(x.rows()));
+  Var z = embed_(ad::concat_cols(frame_));
+  if (config_.noise_dim > 0) frame_.pop_back();
   Var s = ln_self_(ad::add(z, attend(self_att_, z, z, self_memory_)));
   if (config_.pair_g) s = ln_cross_(ad::add(s, attend(cross_att_, s, ad::pair_swap(s), cross_memory_)));
   Var y = ln_ff_(ad::add(s, ff_(s)));

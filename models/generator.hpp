@@ -144,10 +144,10 @@ class RnnGenerator final : public Generator {
 /// Transformer generator: embedding of [x, s v] (s = ModelConfig::velocity_scale; with the
 /// anchor also x - x0; with noise_dim a fresh noise vector), causal self-attention, batch-cross
 /// attention to the partner (keys from the partner's post-self-attention states), feed-forward,
-/// post-LayerNorm, no positional
-/// encoding; head MLP on [y, x, s v] (head_skip; else y) -> velocity. Decoding uses key/value
-/// memories: on the tape for training (differentiable), KV caches for generation; with an
-/// attention window both hold the last attention_window steps, so a frame costs O(window).
+/// post-LayerNorm, no positional encoding; head MLP on [y, x, s v] (head_skip; else y) ->
+/// velocity. Decoding uses key/value memories: on the tape for training (differentiable), KV
+/// caches for generation; with an attention window both hold the last attention_window steps, so
+/// a frame costs O(window).
 class TransformerGenerator final : public Generator {
  public:
   TransformerGenerator(const ModelConfig& config, nn::Rng& rng);

@@ -297,30 +297,23 @@ void Trainer::generator_step(StepStats& stats) {
     stats.g_adversarial = adv.val()(0, 0);
     loss = ad::add(loss, adv);
   }
+  // The batch statistics of the moment terms are of every process's rows.
+  ad::ProcessMean across_processes;
+  if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
+  // The velocity and travel terms see the graded frames and the frame before them.
+  const std::vector<Var> graded(fake_positions.end() - model_.pred_len - 1, fake_positions.end());
   if (train_.lambda_speed > 0) {
-    ad::ProcessMean across_processes;
-    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
-    // The graded frames and the frame before them.
-    const auto from = static_cast<std::ptrdiff_t>(fake_positions.size()) - model_.pred_len - 1;
-    Var speed = losses::velocity_moment_matching(losses::stacked_velocities({fake_positions.begin() + from, fake_positions.end()}),
-                                                 speed_directions_, speed_moments_, across_processes);
+    Var speed = losses::velocity_moment_matching(losses::stacked_velocities(graded), speed_directions_, speed_moments_, across_processes);
     stats.g_speed = speed.val()(0, 0);
     loss = ad::add(loss, ad::scale(speed, static_cast<Real>(train_.lambda_speed)));
   }
   if (train_.lambda_travel > 0) {
-    ad::ProcessMean across_processes;
-    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
-    // As the velocity term: the graded frames and the frame before them.
-    const auto from = static_cast<std::ptrdiff_t>(fake_positions.size()) - model_.pred_len - 1;
-    Var travel = losses::velocity_moment_matching(
-        losses::stacked_displacements({fake_positions.begin() + from, fake_positions.end()}, train_.travel_lag), speed_directions_,
-        travel_moments_, across_processes);
+    Var travel = losses::velocity_moment_matching(losses::stacked_displacements(graded, train_.travel_lag), speed_directions_,
+                                                  travel_moments_, across_processes);
     stats.g_travel = travel.val()(0, 0);
     loss = ad::add(loss, ad::scale(travel, static_cast<Real>(train_.lambda_travel)));
   }
   if (train_.lambda_offset > 0) {
-    ad::ProcessMean across_processes;
-    if (parallel_) across_processes = [this](Real* values, std::size_t count) { parallel_->average(values, count); };
     // The graded frames' displacements from the frame G started from (after a burn-in, hundreds
     // of frames back: where a common offset has built up).
     std::vector<Var> displacements;
@@ -396,14 +389,15 @@ void Trainer::average_statistics(StepStats& s) const {
   // and burn-in are drawn alike everywhere; the losses and counts are of this process's rows.
   if (!parallel_) return;
   double values[] = {s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_speed,
-                     double(s.augmented_real), double(s.augmented_fake), double(s.augmented_g)};
+                     s.g_travel, double(s.augmented_real), double(s.augmented_fake), double(s.augmented_g)};
   parallel_->average(values);
   const double n = parallel_->size();
   s.d_loss = values[0], s.d_frame = values[1], s.d_marginal = values[2], s.d_joint = values[3];
   s.g_loss = values[4], s.g_adversarial = values[5], s.g_l2 = values[6], s.g_reconstruction = values[7], s.g_speed = values[8];
-  s.augmented_real = static_cast<int>(std::lround(values[9] * n));
-  s.augmented_fake = static_cast<int>(std::lround(values[10] * n));
-  s.augmented_g = static_cast<int>(std::lround(values[11] * n));
+  s.g_travel = values[9];
+  s.augmented_real = static_cast<int>(std::lround(values[10] * n));
+  s.augmented_fake = static_cast<int>(std::lround(values[11] * n));
+  s.augmented_g = static_cast<int>(std::lround(values[12] * n));
 }
 
 BatchShare batch_share(int batch, int rank, int size) {
