@@ -42,5 +42,18 @@ Var displacement_mean_matching(Var displacements, const Mat& directions, const M
   return ad::mean_all(ad::mul_rowvec(ad::square(mean), ad::tape().constant(inverse)));
 }
 
+Var continuation_spread_shortfall(Var differences, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across) {
+  ad::check_shape(differences.cols() == directions.rows() && real_moments.rows() == 1 && real_moments.cols() == directions.cols(),
+                  "continuation_spread_shortfall", "needs differences (N, D), directions (D, K) and moments (1, K)");
+  ad::check_shape(real_moments.minCoeff() > 0, "continuation_spread_shortfall", "needs positive real moments");
+  MatMap offset = ad::tape().new_value(1, real_moments.cols());
+  MatMap target = ad::tape().new_value(1, real_moments.cols());
+  offset = real_moments * Real(0.01);
+  target = (real_moments + offset).array().log().matrix();
+  Var c = ad::matmul(differences, ad::tape().constant(directions));
+  Var spread = ad::log(ad::add(ad::batch_mean_over_rows(ad::square(c), across), ad::tape().constant(offset)));
+  return ad::mean_all(ad::relu(ad::sub(ad::tape().constant(target), spread)));
+}
+
 }  // namespace losses
 SUHMO_END

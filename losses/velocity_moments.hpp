@@ -46,5 +46,20 @@ Var velocity_moment_matching(Var velocities, const Mat& directions, const Mat& r
 /// `directions` (D, K), `real_moments` (1, K, all > 0); mu is over every process's rows with `across`.
 Var displacement_mean_matching(Var displacements, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across = {});
 
+/// The continuation spread term (`suhmo train --lambda-spread`, not in the paper): a G with a noise
+/// input may still continue every start in one way (measured: two samples of one reference stay
+/// alike for 10-20 frames, and their head translation is far less varied than real). Two rollouts of
+/// the same start with different noise are asked to differ, along each principal direction, at
+/// least as much as real frames differ from their window's first frame. With c = (X1 − X2) P
+/// (N, K), the differences of the two rollouts' graded frames, m_k = mean_rows c_k^2, s_k the
+/// data's mean squared displacement along P_k, e_k = 0.01 s_k:
+///   L = mean_k relu(log(s_k + e_k) − log(m_k + e_k))
+///   dL/dc_nk = −(1/K) [m_k < s_k] 2 c_nk / (N (m_k + e_k))
+/// A one-sided hinge: spread beyond the target costs nothing (real continuations of one start may
+/// differ by more). The log keeps the gradient alive where the rollouts are still identical
+/// (m_k = 0), where a linear shortfall 1 − m_k / s_k has none. `differences` (N, D), `directions`
+/// (D, K), `real_moments` (1, K, all > 0); m is over every process's rows with `across`.
+Var continuation_spread_shortfall(Var differences, const Mat& directions, const Mat& real_moments, const ad::ProcessMean& across = {});
+
 }  // namespace losses
 SUHMO_END

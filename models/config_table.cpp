@@ -101,6 +101,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
     kv.emplace("lambda_travel", "0");
     kv.emplace("travel_lag", "10");
   }
+  // Texts before version 12 have no continuation spread term.
+  if (version < 12 && kind == ConfigKind::Train) kv.emplace("lambda_spread", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -45,7 +45,7 @@ TrainConfig TrainConfig::parse(const std::string& text) {
 void TrainConfig::validate() const { check_config(settings(), train_rules(), *this); }
 
 bool StepStats::finite() const {
-  for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_speed, g_travel, g_grad_norm, d_grad_norm, kl})
+  for (double v : {d_loss, g_loss, g_adversarial, g_l2, g_reconstruction, g_speed, g_travel, g_spread, g_grad_norm, d_grad_norm, kl})
     if (!std::isfinite(v)) return false;
   return true;
 }

@@ -42,7 +42,7 @@ struct StepStats {
   int observed = 0;
   int burn_in = 0;  ///< frames G free-ran before its graded frames in the G step
   double d_loss = 0, d_frame = 0, d_marginal = 0, d_joint = 0;
-  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0, g_speed = 0, g_travel = 0;
+  double g_loss = 0, g_adversarial = 0, g_l2 = 0, g_reconstruction = 0, g_speed = 0, g_travel = 0, g_spread = 0;
   double g_grad_norm = 0, d_grad_norm = 0;
   /// Sequences the discriminator augmentation transformed: real and generated in the D step,
   /// generated in the G step.

@@ -28,6 +28,13 @@ SUHMO_SETTING(double, lambda_travel, 0, at_least(0), Fixed,
               "weight of the travel term: velocity moment matching applied to displacements over travel_lag frames (not in "
               "the paper; 0 = off)")
 SUHMO_SETTING(int, travel_lag, 10, closed(2, 1000), Fixed, "frames between the two ends of the travel term's displacements")
+// losses/velocity_moments.hpp, continuation_spread_shortfall: a noise input alone is ignored
+// (measured: samples of one reference alike for 10 frames); this asks two rollouts of one start
+// with different noise to differ. It costs a second G rollout per G step.
+SUHMO_SETTING(double, lambda_spread, 0, at_least(0), Fixed,
+              "weight of the continuation spread term: two rollouts of one start with different noise must differ along the "
+              "data's principal directions at least as much as real frames differ from their window's first (needs "
+              "noise_dim > 0; not in the paper; 0 = off)")
 // losses/velocity_moments.hpp, displacement_mean_matching: G moves every reference by one common
 // offset, which neither D nor the velocity term penalises. At weight 1 the term lowered the
 // implausible share on the validation split; the offset itself stays (docs/training.md).

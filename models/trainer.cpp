@@ -80,6 +80,8 @@ Mat displacement_moments(const Mat& directions, const data::WindowSampler& sampl
 void validate_for_gan(const ModelConfig& model, const TrainConfig& train) {
   if (train.lambda_travel > 0 && train.travel_lag > model.pred_len)
     throw SettingError("travel_lag", "must be at most pred_len (" + std::to_string(model.pred_len) + ") with lambda_travel > 0");
+  if (train.lambda_spread > 0 && model.noise_dim == 0)
+    throw SettingError("lambda_spread", "needs noise_dim > 0: without noise two rollouts of one start are the same");
 }
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
@@ -120,12 +122,14 @@ Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector
   // G's velocity modes and the moment-matching term use the same directions (same windows), or
   // 24 of them without modes; measured once.
   // The batch-mean displacement term uses them too, with the windows' displacement moments.
-  if (model_.velocity_modes > 0 || train_.lambda_speed > 0 || train_.lambda_offset > 0 || train_.lambda_travel > 0) {
+  // The continuation spread term's target is the same displacement moments.
+  const bool moment_terms = train_.lambda_speed > 0 || train_.lambda_offset > 0 || train_.lambda_travel > 0 || train_.lambda_spread > 0;
+  if (model_.velocity_modes > 0 || moment_terms) {
     VelocityStatistics s = velocity_statistics(model_.velocity_modes > 0 ? model_.velocity_modes : 24, sampler_, train.seed + 2);
     if (model_.velocity_modes > 0) generator_->set_velocity_basis(s.directions);
-    if (train_.lambda_offset > 0) offset_moments_ = displacement_moments(s.directions, sampler_, train.seed + 2);
+    if (train_.lambda_offset > 0 || train_.lambda_spread > 0) offset_moments_ = displacement_moments(s.directions, sampler_, train.seed + 2);
     if (train_.lambda_travel > 0) travel_moments_ = lagged_moments(s.directions, sampler_, train.seed + 2, train_.travel_lag);
-    if (train_.lambda_speed > 0 || train_.lambda_offset > 0 || train_.lambda_travel > 0) {
+    if (moment_terms) {
       speed_directions_ = std::move(s.directions);
       speed_moments_ = std::move(s.moments);
     }
@@ -165,10 +169,13 @@ Var Trainer::initial_velocity(const RealBatch& real) const {
   return ad::tape().constant(zero);
 }
 
-void Trainer::seed_generator_noise(int step_kind) {
+void Trainer::seed_generator_noise(NoiseDraw draw) {
   // A function of the seed, the iteration and the step: a resumed run draws the same noise, and
-  // every process of a data-parallel run draws the whole batch's.
-  const std::uint64_t seed = (train_.seed + 1) * 0x9E3779B97F4A7C15ULL ^ (static_cast<std::uint64_t>(iteration_) * 2 + step_kind);
+  // every process of a data-parallel run draws the whole batch's. The spread term's second
+  // rollout draws from a stream of its own.
+  std::uint64_t seed = (train_.seed + 1) * 0x9E3779B97F4A7C15ULL ^
+                       (static_cast<std::uint64_t>(iteration_) * 2 + (draw == NoiseDraw::DiscriminatorStep ? 0 : 1));
+  if (draw == NoiseDraw::SecondRollout) seed = (seed ^ 0xD1B54A32D192ED03ULL) * 0xBF58476D1CE4E5B9ULL;
   generator_->seed_step_noise(seed, share_.first, train_.batch);
 }
 
@@ -207,7 +214,7 @@ double Trainer::discriminator_step(StepStats& stats) {
   std::vector<Var> fake_positions;
   {
     ad::NoGrad no_grad;  // the D step does not differentiate through G
-    seed_generator_noise(0);
+    seed_generator_noise(NoiseDraw::DiscriminatorStep);
     Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
     fake_positions = fake_sequence(real, r, burn_in);
   }
@@ -265,7 +272,7 @@ void Trainer::generator_step(StepStats& stats) {
   stats.burn_in = burn_in;
   std::vector<Var> observed(real.positions.begin() + 2, real.positions.begin() + 2 + k);
   generator_->params().zero_grad();
-  seed_generator_noise(1);
+  seed_generator_noise(NoiseDraw::GeneratorStep);
   Rollout r = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
   const std::vector<Var> fake_positions = fake_sequence(real, r, burn_in);
   std::vector<Var> fake_features = sequence_features(fake_positions);
@@ -312,6 +319,18 @@ void Trainer::generator_step(StepStats& stats) {
                                                   travel_moments_, across_processes);
     stats.g_travel = travel.val()(0, 0);
     loss = ad::add(loss, ad::scale(travel, static_cast<Real>(train_.lambda_travel)));
+  }
+  if (train_.lambda_spread > 0) {
+    // A second rollout of the same start (and burn-in) with other noise; the two are compared on
+    // their graded frames.
+    seed_generator_noise(NoiseDraw::SecondRollout);
+    const Rollout other = rollout(*generator_, observed, initial_velocity(real), model_.pred_len, burn_in);
+    std::vector<Var> differences;
+    for (std::size_t t = other.positions.size() - static_cast<std::size_t>(model_.pred_len); t < other.positions.size(); ++t)
+      differences.push_back(ad::sub(r.positions[t], other.positions[t]));
+    Var spread = losses::continuation_spread_shortfall(ad::concat_rows(differences), speed_directions_, offset_moments_, across_processes);
+    stats.g_spread = spread.val()(0, 0);
+    loss = ad::add(loss, ad::scale(spread, static_cast<Real>(train_.lambda_spread)));
   }
   if (train_.lambda_offset > 0) {
     // The graded frames' displacements from the frame G started from (after a burn-in, hundreds
@@ -389,15 +408,15 @@ void Trainer::average_statistics(StepStats& s) const {
   // and burn-in are drawn alike everywhere; the losses and counts are of this process's rows.
   if (!parallel_) return;
   double values[] = {s.d_loss, s.d_frame, s.d_marginal, s.d_joint, s.g_loss, s.g_adversarial, s.g_l2, s.g_reconstruction, s.g_speed,
-                     s.g_travel, double(s.augmented_real), double(s.augmented_fake), double(s.augmented_g)};
+                     s.g_travel, s.g_spread, double(s.augmented_real), double(s.augmented_fake), double(s.augmented_g)};
   parallel_->average(values);
   const double n = parallel_->size();
   s.d_loss = values[0], s.d_frame = values[1], s.d_marginal = values[2], s.d_joint = values[3];
   s.g_loss = values[4], s.g_adversarial = values[5], s.g_l2 = values[6], s.g_reconstruction = values[7], s.g_speed = values[8];
-  s.g_travel = values[9];
-  s.augmented_real = static_cast<int>(std::lround(values[10] * n));
-  s.augmented_fake = static_cast<int>(std::lround(values[11] * n));
-  s.augmented_g = static_cast<int>(std::lround(values[12] * n));
+  s.g_travel = values[9], s.g_spread = values[10];
+  s.augmented_real = static_cast<int>(std::lround(values[11] * n));
+  s.augmented_fake = static_cast<int>(std::lround(values[12] * n));
+  s.augmented_g = static_cast<int>(std::lround(values[13] * n));
 }
 
 BatchShare batch_share(int batch, int rank, int size) {

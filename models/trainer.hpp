@@ -66,8 +66,10 @@ class Trainer final : public ModelTrainer {
     int observed;
   };
   RealBatch draw_batch();
-  /// Seeds G's per-step noise input for this iteration's D step (0) or G step (1).
-  void seed_generator_noise(int step_kind);
+  enum class NoiseDraw { DiscriminatorStep, GeneratorStep, SecondRollout };
+  /// Seeds G's per-step noise input for this iteration's D step, G step, or the G step's second
+  /// rollout (TrainConfig::lambda_spread).
+  void seed_generator_noise(NoiseDraw draw);
   /// The velocity G is given at the first observed frame (TrainConfig::start_at_rest).
   Var initial_velocity(const RealBatch& real) const;
   int draw_burn_in();
@@ -88,7 +90,7 @@ class Trainer final : public ModelTrainer {
   data::Rng data_rng_;
   losses::DiscriminatorAugment d_augment_;
   Mat speed_directions_, speed_moments_;  ///< (136, K), (1, K): the moment-matching term's; empty when it is off
-  Mat offset_moments_;                    ///< (1, K): the batch-mean displacement term's unit; empty when it is off
+  Mat offset_moments_;                    ///< (1, K): the batch-mean displacement and spread terms' unit; empty when both are off
   Mat travel_moments_;                    ///< (1, K): the travel term's target; empty when it is off
   std::int64_t iteration_ = 0;
   DataParallel* parallel_ = nullptr;

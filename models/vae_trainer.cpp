@@ -10,7 +10,7 @@ namespace models {
 
 void validate_for_vae(const TrainConfig& train) {
   const TrainConfig defaults;
-  for (const char* key : {"lambda_l2", "lambda_rec", "lambda_speed", "lambda_offset", "lambda_travel", "warmup_iters", "burn_in", "start_at_rest", "ema_decay",
+  for (const char* key : {"lambda_l2", "lambda_rec", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "warmup_iters", "burn_in", "start_at_rest", "ema_decay",
                           "d_augment", "d_augment_noise", "r1_gamma"}) {
     const Setting<TrainConfig>* s = find_setting(TrainConfig::settings(), key);
     if (s->get(train) != s->get(defaults))

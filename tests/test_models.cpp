@@ -573,6 +573,46 @@ TEST_CASE("the travel term: displacements over a lag, their gradient, and a trai
   REQUIRE_THROWS_WITH(first_step(1.0, 5), Catch::Matchers::Contains("travel_lag"));  // tiny pred_len is 4
 }
 
+TEST_CASE("the continuation spread term: its value, its gradient, and a trainer that applies it", "[gradcheck][models]") {
+  std::mt19937_64 rng(23);
+  const Mat directions = Eigen::HouseholderQR<Mat>(test::randn(136, 136, rng)).householderQ() * Mat::Identity(136, 4);
+  const Mat moments = Mat::Constant(1, 4, 4e-4);
+  auto loss = [&](const Mat& differences) {
+    const double v = losses::continuation_spread_shortfall(tape().constant(differences), directions, moments).val()(0, 0);
+    tape().clear();
+    return v;
+  };
+  // Identical rollouts: every direction falls short by log((s + e) / e) = log 101.
+  CHECK(loss(Mat::Zero(6, 136)) == Approx(std::log(101.0)).epsilon(1e-4));
+  // Differences of twice the target's r.m.s. along every direction cost nothing (a one-sided hinge).
+  Mat wide = Mat::Zero(6, 136);
+  for (int k = 0; k < 4; ++k) wide.rowwise() += Real(2 * std::sqrt(moments(0, k))) * directions.col(k).transpose();
+  CHECK(loss(wide) == 0.0);
+  // Half the target's second moment along one direction, the target along the others: log(1.01 / 0.51) / K.
+  Mat half = Mat::Zero(6, 136);
+  for (int k = 0; k < 4; ++k)
+    half.rowwise() += Real(std::sqrt(moments(0, k) * (k == 0 ? 0.5 : 1.0))) * directions.col(k).transpose();
+  CHECK(loss(half) == Approx(std::log(1.01 / 0.51) / 4).epsilon(1e-3));
+  REQUIRE_GRADCHECK(
+      "continuation_spread_shortfall",
+      [&](const std::vector<Var>& in) { return losses::continuation_spread_shortfall(ad::sub(in[0], in[1]), directions, moments); },
+      {test::randn(6, 136, rng, 0.005), test::randn(6, 136, rng, 0.005)});
+  // Part of G's loss (a second rollout with other noise), reported in the step's statistics; refused without noise.
+  auto first_step = [](double lambda_spread, int noise_dim) {
+    models::TrainConfig training = suhmo::testing::tiny_training_config();
+    training.lambda_spread = lambda_spread;
+    ModelConfig c = tiny(models::Variant::Rnn);
+    c.noise_dim = noise_dim;
+    models::Trainer trainer(c, training, suhmo::testing::tiny_tracks());
+    return trainer.step();
+  };
+  const models::StepStats with = first_step(2.0, 4), without = first_step(0.0, 4);
+  CHECK(with.g_spread > 0.0);  // an untrained G barely uses its noise
+  CHECK(without.g_spread == 0.0);
+  CHECK(with.g_loss == Approx(without.g_loss + 2.0 * with.g_spread).epsilon(1e-4));
+  REQUIRE_THROWS_WITH(first_step(1.0, 0), Catch::Matchers::Contains("lambda_spread"));
+}
+
 TEST_CASE("training with velocity moment matching stays finite and reports the term", "[models]") {
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     for (int modes : {0, 4}) {

@@ -29,7 +29,7 @@ constexpr double kTolerance = 2e-4;
 constexpr int kIterations = 20;
 
 /// A small model with every part that touches the batch's rows on: spectral norm, pairs, D
-/// augmentation with noise, burn-in, velocity and (RNN) travel moments (batch statistics), the weight average,
+/// augmentation with noise, burn-in, velocity, (RNN) travel and spread moments (batch statistics), the weight average,
 /// G's noise input (one batch's draw shared out).
 struct Setup {
   models::ModelConfig model;
@@ -53,11 +53,12 @@ Setup setup(models::Variant variant) {
   s.train.d_augment_noise = 1e-3;
   s.train.burn_in = 6;
   s.train.lambda_speed = 0.1;
-  // The travel term on the RNN only: with it the Transformer's tiny run agrees to 2e-7 in its first
+  // The travel and spread terms on the RNN only: with it the Transformer's tiny run agrees to 2e-7 in its first
   // iterations, but amplifies the float32 differences past kTolerance by iteration 15 (measured).
   if (variant == models::Variant::Rnn) {
     s.train.lambda_travel = 0.1;
     s.train.travel_lag = 3;
+    s.train.lambda_spread = 0.1;
   }
   s.train.ema_decay = 0.9;
   data::SynthOptions o;
@@ -95,7 +96,7 @@ void check_equivalent(models::Variant variant) {
     a[i] = alone.step();
     b[i] = shared.step();
     for (auto [x, y] : {std::pair{a[i].d_loss, b[i].d_loss}, {a[i].g_loss, b[i].g_loss}, {a[i].g_speed, b[i].g_speed},
-                        {a[i].g_travel, b[i].g_travel}, {a[i].g_grad_norm, b[i].g_grad_norm}, {a[i].d_grad_norm, b[i].d_grad_norm}})
+                        {a[i].g_travel, b[i].g_travel}, {a[i].g_spread, b[i].g_spread}, {a[i].g_grad_norm, b[i].g_grad_norm}, {a[i].d_grad_norm, b[i].d_grad_norm}})
       loss_diff = std::max(loss_diff, relative(x, y, std::max(std::abs(x), 1.0)));
   }
   INFO("rank " << group.rank() << " of " << group.size() << ", " << models::to_string(variant));
