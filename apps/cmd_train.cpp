@@ -75,12 +75,21 @@ extern "C" void on_stop_signal(int sig) {
   g_stop_signal = sig;
 }
 
+/// A preset value for one variant only, in place of the preset's value for the others.
+struct VariantValue {
+  const char* variant;
+  const char* key;
+  const char* value;
+};
+
 /// A preset: values for settings of either configuration, applied before the flags (which
-/// override them). docs/training.md has the measurements behind the cpu preset.
+/// override them), and values for one variant, applied after the flags (which name the variant)
+/// unless their own flag is given. docs/training.md has the measurements behind the cpu preset.
 struct Preset {
   const char* name;
   const char* purpose;
   std::vector<std::pair<const char*, const char*>> values;
+  std::vector<VariantValue> variant_values = {};
 };
 
 const std::vector<Preset>& presets() {
@@ -91,7 +100,9 @@ const std::vector<Preset>& presets() {
         {"output_space", "pose_expression"}, {"expression_modes", "8"}, {"expression_bound", "1"}, {"bounded_state", "1"}, {"scaled_steps", "1"},
         {"velocity_modes", "24"},
         {"mean_reversion", "0.05"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
-        {"lambda_speed", "3"}, {"lambda_offset", "10"}, {"keep_every", "500"}}},
+        {"lambda_speed", "3"}, {"lambda_offset", "10"}, {"noise_dim", "16"}, {"lambda_spread", "3"}, {"keep_every", "500"}},
+       // Measured on the validation split: the Transformer at weight 3 moves too fast (median speed ratio 1.23).
+       {{"transformer", "lambda_spread", "1"}}},
       {"paper",
        "the paper's setting (section 4.1)",
        {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},
@@ -103,7 +114,8 @@ const std::vector<Preset>& presets() {
 /// A preset's values that describe the full model, not a baseline: when the baseline is asked for
 /// on the command line, these go back to their defaults unless they are given too. The delta
 /// baseline predicts offsets, so velocity modes, mean reversion and the pose + expression space do
-/// not apply to it; the L2-only baseline is the L2 term alone, without moment matching or the offset term; the
+/// not apply to it; the L2-only baseline is the L2 term alone, without moment matching, the offset and spread terms
+/// or a noise input (the L2 term asks nothing of the noise); the
 /// paper's landmark output (--output-space landmarks) has no pose + expression settings.
 struct BaselineReset {
   const char* key;
@@ -116,12 +128,12 @@ const std::vector<BaselineReset> kBaselineResets{
     {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
     // the paper's output: velocity modes instead
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion"}},
-    {"adversarial", "0", {"lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread"}},
+    {"adversarial", "0", {"lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim"}},
     // The variational baselines: none of SUHMo's generator or GAN training options apply.
     {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
-                          "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "burn_in"}},
+                          "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
     {"variant", "hitdvae", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
-                            "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "burn_in"}},
+                            "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
 };
 
 /// Sets `key` in whichever configuration has it; false when neither does.
@@ -143,24 +155,28 @@ std::string setting_value(const ModelConfig& m, const TrainConfig& t, const std:
   throw std::logic_error("no setting '" + key + "'");
 }
 
-void apply_preset(const std::string& name, ModelConfig& m, TrainConfig& t) {
+const Preset& find_preset(const std::string& name) {
   for (const Preset& p : presets())
-    if (name == p.name) {
-      for (const auto& [key, value] : p.values)
-        if (!set_setting(m, t, key, value)) throw std::logic_error(std::string("preset ") + p.name + ": no setting '" + key + "'");
-      return;
-    }
+    if (name == p.name) return p;
   std::string names;
   for (const Preset& p : presets()) names += (names.empty() ? "'" : " or '") + std::string(p.name) + "'";
   throw UsageError("--preset must be " + names + ", got '" + name + "'");
 }
 
+void apply_preset(const Preset& p, ModelConfig& m, TrainConfig& t) {
+  for (const auto& [key, value] : p.values)
+    if (!set_setting(m, t, key, value)) throw std::logic_error(std::string("preset ") + p.name + ": no setting '" + key + "'");
+}
+
 /// "; cpu preset: 64" for the help of a setting that presets change.
 std::string preset_note(const std::string& key) {
   std::string note;
-  for (const Preset& p : presets())
+  for (const Preset& p : presets()) {
     for (const auto& [k, value] : p.values)
       if (key == k) note += std::string("; ") + p.name + " preset: " + value;
+    for (const VariantValue& v : p.variant_values)
+      if (key == v.key) note += std::string(" (") + v.variant + ": " + v.value + ")";
+  }
   return note;
 }
 
@@ -312,9 +328,13 @@ void read_checkpoint_configuration(TrainRun& run) {
 void configure_new_run(const cxxopts::ParseResult& a, TrainRun& run) {
   if (fs::exists(checkpoint_path(run.dir)))
     throw UsageError(run.dir + " already holds a run (checkpoint.bin); use --resume to continue it or another --out");
-  apply_preset(a["preset"].as<std::string>(), run.model, run.train);
+  const Preset& preset = find_preset(a["preset"].as<std::string>());
+  apply_preset(preset, run.model, run.train);
   copy_setting_flags(a, ModelConfig::settings(), run.model, false);
   copy_setting_flags(a, TrainConfig::settings(), run.train, false);
+  for (const VariantValue& v : preset.variant_values)
+    if (setting_value(run.model, run.train, "variant") == v.variant && !flag_given(a, v.key))
+      if (!set_setting(run.model, run.train, v.key, v.value)) throw std::logic_error(std::string("preset ") + preset.name + ": no setting '" + v.key + "'");
   const ModelConfig defaults_m;
   const TrainConfig defaults_t;
   for (const BaselineReset& r : kBaselineResets)

@@ -241,6 +241,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(gan.bounded_state);
   CHECK(gan.velocity_modes == 0);  // the pose + expression step replaces the velocity
   CHECK(gan_training.keep_every == 500);
+  CHECK(gan.noise_dim == 16);
+  CHECK(gan_training.lambda_spread == 3.0);
   const auto [landmarks, landmarks_training] = configuration("landmarks", {"--output-space", "landmarks"});
   CHECK(landmarks.velocity_modes == 24);
   CHECK_FALSE(landmarks.scaled_steps);
@@ -250,11 +252,17 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(gan.discriminator_variant() == models::Variant::Rnn);
   const auto [transformer, transformer_training] = configuration("transformer", {"--variant", "transformer"});
   CHECK(transformer.discriminator_variant() == models::Variant::Rnn);  // LSTM discriminators in the cpu preset
+  CHECK(transformer_training.lambda_spread == 1.0);  // the preset's value for the Transformer
+  const auto [transformer_asked, transformer_asked_training] =
+      configuration("transformer_spread", {"--variant", "transformer", "--lambda-spread", "3"});
+  CHECK(transformer_asked_training.lambda_spread == 3.0);  // a flag beats the preset's variant value
   const auto [paper_d, paper_d_training] = configuration("transformer_d", {"--variant", "transformer", "--d-variant", "transformer"});
   CHECK(paper_d.discriminator_variant() == models::Variant::Transformer);
   const auto [l2, l2_training] = configuration("l2only", {"--adversarial=false"});
   CHECK(l2_training.lambda_speed == 0.0);  // L2-only means the L2 term alone
   CHECK(l2_training.lambda_offset == 0.0);
+  CHECK(l2_training.lambda_spread == 0.0);
+  CHECK(l2.noise_dim == 0);
   const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
@@ -271,6 +279,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(actor_training.lambda_speed == 0.0);
   CHECK(actor_training.lambda_offset == 0.0);
   CHECK(actor_training.burn_in == 0);
+  CHECK(actor_training.lambda_spread == 0.0);
+  CHECK(actor.noise_dim == 0);
 
   // keep_every is part of the run's configuration: a resumed run goes on keeping snapshots.
   const fs::path run = dir / "resumed";
