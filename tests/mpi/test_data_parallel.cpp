@@ -53,7 +53,7 @@ Setup setup(models::Variant variant) {
   s.train.d_augment_noise = 1e-3;
   s.train.burn_in = 6;
   s.train.lambda_speed = 0.1;
-  // The travel and spread terms on the RNN only: with it the Transformer's tiny run agrees to 2e-7 in its first
+  // The travel and spread terms on the RNN only: with the travel term the Transformer's tiny run agrees to 2e-7 in its first
   // iterations, but amplifies the float32 differences past kTolerance by iteration 15 (measured).
   if (variant == models::Variant::Rnn) {
     s.train.lambda_travel = 0.1;
