@@ -163,9 +163,13 @@ const Preset& find_preset(const std::string& name) {
   throw UsageError("--preset must be " + names + ", got '" + name + "'");
 }
 
+void set_preset_value(const Preset& p, ModelConfig& m, TrainConfig& t, const char* key, const char* value) {
+  if (!set_setting(m, t, key, value)) throw std::logic_error(std::string("preset ") + p.name + ": no setting '" + key + "'");
+}
+
+/// The preset's values for every variant (its variant values come after the flags).
 void apply_preset(const Preset& p, ModelConfig& m, TrainConfig& t) {
-  for (const auto& [key, value] : p.values)
-    if (!set_setting(m, t, key, value)) throw std::logic_error(std::string("preset ") + p.name + ": no setting '" + key + "'");
+  for (const auto& [key, value] : p.values) set_preset_value(p, m, t, key, value);
 }
 
 /// "; cpu preset: 64" for the help of a setting that presets change.
@@ -334,7 +338,7 @@ void configure_new_run(const cxxopts::ParseResult& a, TrainRun& run) {
   copy_setting_flags(a, TrainConfig::settings(), run.train, false);
   for (const VariantValue& v : preset.variant_values)
     if (setting_value(run.model, run.train, "variant") == v.variant && !flag_given(a, v.key))
-      if (!set_setting(run.model, run.train, v.key, v.value)) throw std::logic_error(std::string("preset ") + preset.name + ": no setting '" + v.key + "'");
+      set_preset_value(preset, run.model, run.train, v.key, v.value);
   const ModelConfig defaults_m;
   const TrainConfig defaults_t;
   for (const BaselineReset& r : kBaselineResets)
