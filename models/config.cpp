@@ -80,6 +80,8 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return c.expression_range == 0 || (c.output_space == OutputSpace::PoseExpression && c.bounded_state); }},
       {"expression_range", "cannot be combined with expected_shape_reversion (both set mean reversion's target)",
        [](const ModelConfig& c) { return c.expression_range == 0 || !c.expected_shape_reversion; }},
+      {"reversion_room", "needs expected_shape_reversion, bounded_state and expression_bound > 0 (it widens the bounded state's room towards the target)",
+       [](const ModelConfig& c) { return !c.reversion_room || (c.expected_shape_reversion && c.bounded_state && c.expression_bound > 0); }},
       {"expected_shape_reversion", "needs output_space pose_expression and mean_reversion > 0 (it moves the reversion's target)",
        [](const ModelConfig& c) {
          return !c.expected_shape_reversion || (c.output_space == OutputSpace::PoseExpression && c.mean_reversion > 0);

@@ -103,6 +103,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   }
   // Texts before version 12 have no continuation spread term.
   if (version < 12 && kind == ConfigKind::Train) kv.emplace("lambda_spread", "0");
+  // Texts before version 13 clamp the expected shape's target to the symmetric bound.
+  if (version < 13 && kind == ConfigKind::Model) kv.emplace("reversion_room", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

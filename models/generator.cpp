@@ -209,6 +209,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     if (c.expression_range > 0) expression_range_ = store.add("expression_range", 2, c.expression_modes);
     expression_bound_ = static_cast<Real>(c.expression_bound);
     bounded_state_ = c.bounded_state;
+    reversion_room_ = c.reversion_room;
   }
   noise_dim_ = c.noise_dim;
 }
@@ -297,15 +298,26 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
     // the state of the reference without it (within the bound, so that the target decodes).
     const Eigen::MatrixXd basis = expression_basis_.value().cast<double>();
     const Eigen::RowVectorXd share = expression_share_.value().cast<double>();
+    // With the reversion room, the target keeps its distance and the room on its side grows by
+    // it (ModelConfig::reversion_room); without, it is clamped inside the symmetric bound.
     const auto bound = static_cast<double>(expression_bound_);
     MatMap target = ad::tape().new_value(B, kPoseDim + K);
     target = p;
+    if (reversion_room_) {
+      room_high_.resize(B, K);
+      room_low_.resize(B, K);
+    }
     for (Index b = 0; b < B; ++b) {
       const Eigen::RowVectorXd coefficients = expression_coefficients(shapes.row(b).cast<double>() - mean, basis);
       for (Index k = 0; k < K; ++k) {
         double moved = -share[k] * coefficients[k];
-        if (bound > 0) moved = std::clamp(moved, -0.9 * bound, 0.9 * bound);
-        if (bound > 0 && !bounded_state_) moved = unbound(moved, bound);
+        if (reversion_room_) {
+          room_high_(b, k) = Real(bound + std::max(moved, 0.0));
+          room_low_(b, k) = Real(bound + std::max(-moved, 0.0));
+        } else {
+          if (bound > 0) moved = std::clamp(moved, -0.9 * bound, 0.9 * bound);
+          if (bound > 0 && !bounded_state_) moved = unbound(moved, bound);
+        }
         target(b, kPoseDim + k) = Real(moved);
       }
     }
@@ -378,9 +390,9 @@ Var Generator::pose_state_of(Var x) {
     p.row(b).head(kPoseDim) << Real(scale), Real(angle), Real(f.pose.tx), Real(f.pose.ty);
     for (Index k = 0; k < K; ++k) p(b, kPoseDim + k) = Real(inside(f.coefficients[k], bound));
   }
-  if (expression_range_.defined()) {
-    // bounded_state is on (ModelConfig::expression_range needs it): the fitted coefficients are
-    // kept inside each side's room.
+  if (sided_room()) {
+    // bounded_state is on (ModelConfig::expression_range and reversion_room need it): the fitted
+    // coefficients are kept inside each side's room.
     for (Index b = 0; b < B; ++b)
       for (Index k = 0; k < K; ++k)
         p(b, kPoseDim + k) = std::clamp(p(b, kPoseDim + k), Real(-0.999) * room_low_(b, k), Real(0.999) * room_high_(b, k));
@@ -400,7 +412,7 @@ Var Generator::within_bound(Var p) const {
   }
   parts.push_back(ad::slice_cols(p, 2, 2));
   Var coefficients = ad::slice_cols(p, kPoseDim, K);
-  if (!expression_range_.defined()) {
+  if (!sided_room()) {
     parts.push_back(soft_bound(coefficients, expression_bound_));
     return ad::concat_cols(parts);
   }

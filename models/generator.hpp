@@ -105,10 +105,12 @@ class Generator {
   Var state_p_, start_p_, target_p_, reference_shape_, last_frame_;
   Mat kept_p_, kept_start_p_, kept_target_p_, kept_reference_shape_, kept_last_frame_;
   bool output_kept_ = false;
-  // With ModelConfig::expression_range: the room (B, K) each reference of the rollout has for its
-  // expression coefficients on the side of their increase and of their decrease, set by
-  // begin_output() (they depend on the references only).
+  // With ModelConfig::expression_range or reversion_room: the room (B, K) each reference of the
+  // rollout has for its expression coefficients on the side of their increase and of their
+  // decrease, set by begin_output() (they depend on the references only).
   Mat room_high_, room_low_;
+  bool reversion_room_ = false;  // ModelConfig::reversion_room
+  bool sided_room() const { return expression_range_.defined() || reversion_room_; }
   Index noise_dim_ = 0;  // ModelConfig::noise_dim
   nn::Rng noise_{1};
   Index noise_first_ = 0, noise_total_ = 0;  // seed_step_noise()

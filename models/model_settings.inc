@@ -113,6 +113,15 @@ SUHMO_SETTING(bool, expected_shape_reversion, false, unbounded(), Fixed,
               "pose_expression: mean reversion pulls the expression towards the expected mean shape of the reference's "
               "person (the reference without its estimated momentary expression) instead of the reference itself (not in "
               "the paper)")
+// The expected shape of a reference in a rare expression (a wide laugh) can lie further from it
+// than the symmetric bound reaches, and then the target is clamped to 0.9 of the bound: the face
+// keeps most of the expression for the whole generation, which real continuations do not (they
+// return within a second or two). With this, the room on the target's side grows by the target's
+// distance, so the target lies a whole bound inside it and the face can return and move about it.
+SUHMO_SETTING(bool, reversion_room, false, unbounded(), Fixed,
+              "pose_expression with expected_shape_reversion and the bounded state: on the side of each coefficient's "
+              "reversion target the room is the target's distance plus the bound, so a face in a rare expression can "
+              "return to its person's expected shape (false: the target is clamped to 0.9 of the bound; not in the paper)")
 SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
               "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
 SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,

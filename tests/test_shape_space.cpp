@@ -117,17 +117,19 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
   for (auto variant : {models::Variant::Rnn, models::Variant::Transformer}) {
     // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps;
     // bounded with reversion to the expected shape; a bounded state with mean reversion; a
-    // bounded state within the data's coefficient range.
-    for (int wiring = 0; wiring < 6; ++wiring) {
+    // bounded state within the data's coefficient range; a bounded state with the room to reach
+    // the expected shape (a bound narrow enough that some targets lie beyond it).
+    for (int wiring = 0; wiring < 7; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
-      c.expression_bound = wiring == 1 ? 0.0 : 3.0;
-      c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 ? 0.2 : 0.0;
+      c.expression_bound = wiring == 1 ? 0.0 : wiring == 6 ? 0.05 : 3.0;
+      c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 || wiring == 6 ? 0.2 : 0.0;
       c.anchor_input = wiring == 1;
       c.scaled_steps = wiring == 2;
-      c.expected_shape_reversion = wiring == 3;
-      c.bounded_state = wiring == 4 || wiring == 5;
+      c.expected_shape_reversion = wiring == 3 || wiring == 6;
+      c.bounded_state = wiring == 4 || wiring == 5 || wiring == 6;
       if (wiring == 4) c.mean_reversion = 0.1;
       c.expression_range = wiring == 5 ? 0.1 : 0.0;
+      c.reversion_room = wiring == 6;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
@@ -246,6 +248,56 @@ TEST_CASE("expected shape reversion: a still G settles on the reference without 
   ModelConfig still = tiny_pose_expression(models::Variant::Rnn);
   still.expected_shape_reversion = true;
   CHECK_THROWS_WITH(still.validate(), Catch::Contains("expected_shape_reversion"));
+}
+
+TEST_CASE("reversion room: a still G reaches an expected shape that lies beyond the bound", "[models][shape]") {
+  const std::vector<Track> tracks = suhmo::testing::tiny_tracks();
+  const models::ShapeModel m = models::estimate_shape_model(frames_of(tracks), 3);
+  const Eigen::RowVectorXd share = models::expression_share(m);
+  const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
+  const double bound = 0.05, reversion = 0.1;
+  // The last frame's coefficients (against the reference's own shape) after 300 frames of a G
+  // whose head steps by nothing, with or without the room.
+  auto settle = [&](bool room, Eigen::RowVectorXd& target) {
+    ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
+    config.expression_bound = bound;
+    config.mean_reversion = reversion;
+    config.bounded_state = true;
+    config.expected_shape_reversion = true;
+    config.reversion_room = room;
+    models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
+    ad::ParamStore& store = trainer.generator().params();
+    for (std::size_t i = 0; i < store.params().size(); ++i)
+      if (store.params()[i].name.rfind("head", 0) == 0) store.param(i).value().setZero();
+    const Mat mean = store.find("mean_shape").value();
+    const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
+    const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
+    target = -share.cwiseProduct(models::expression_coefficients(own - mean.cast<double>(), basis));
+    models::AnimatorOptions o;
+    o.samples = 2;
+    const TrackMatrix last = models::animate(trainer.generator(), reference, 300, o)[0].bottomRows(1);
+    tape().clear();
+    return Eigen::RowVectorXd(models::fit_pose_expression(last, own, basis).coefficients.transpose());
+  };
+  Eigen::RowVectorXd target;
+  const Eigen::RowVectorXd clamped = settle(false, target), reached = settle(true, target);
+  INFO("target " << target << "; settled without the room " << clamped << ", with it " << reached);
+  REQUIRE(target.cwiseAbs().maxCoeff() > 2 * bound);  // the case the room is for
+  for (Eigen::Index k = 0; k < target.size(); ++k) {
+    // The bounded state's fixed point q = a tanh(((1 - K) q + K t) / a), a the room on t's side:
+    // the bound plus |t| with the room, the bound without (where t is clamped to 0.9 of it).
+    const double t = target[k], a = bound + std::abs(t);
+    double q = 0;
+    for (int i = 0; i < 2000; ++i) q = a * std::tanh(((1 - reversion) * q + reversion * t) / a);
+    CHECK(std::abs(reached[k] - q) < 1e-3 * a);
+    CHECK(std::abs(clamped[k]) < bound);
+    if (std::abs(t) > 2 * bound) CHECK(std::abs(reached[k]) > 2 * bound);  // past where the clamp stops
+  }
+  ModelConfig unbounded_state = tiny_pose_expression(models::Variant::Rnn);
+  unbounded_state.mean_reversion = reversion;
+  unbounded_state.expected_shape_reversion = true;
+  unbounded_state.reversion_room = true;
+  CHECK_THROWS_WITH(unbounded_state.validate(), Catch::Contains("reversion_room"));
 }
 
 TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G steps back", "[models][shape]") {
