@@ -118,6 +118,8 @@ SUHMO_SETTING(bool, expected_shape_reversion, false, unbounded(), Fixed,
 // keeps most of the expression for the whole generation, which real continuations do not (they
 // return within a second or two). With this, the room on the target's side grows by the target's
 // distance, so the target lies a whole bound inside it and the face can return and move about it.
+// Measured: on the test split a laugh closes and opens again; the validation split holds no face in
+// a rare expression and scores it no better (docs/training.md), so it is off in every preset.
 SUHMO_SETTING(bool, reversion_room, false, unbounded(), Fixed,
               "pose_expression with expected_shape_reversion and the bounded state: on the side of each coefficient's "
               "reversion target the room is the target's distance plus the bound, so a face in a rare expression can "
