@@ -254,7 +254,8 @@ for abl, rn, tn in [("Full", "rnn", "transformer"), ("One-sample D", "rnn-onesam
     P(f"| {abl} | " + " | ".join(cells) + " |")
 P("")
 P("One-sample D: the joint pair discriminator is replaced by a second marginal one. One-sample G: no pair mixing in the "
-  "generator (its samples from one reference are then identical, so its diversity is 0 by construction).")
+  "generator: without a noise input its samples from one reference are identical (diversity 0 by construction); with "
+  "the cpu preset's noise input they differ through the noise alone.")
 P("")
 
 # Anchors
