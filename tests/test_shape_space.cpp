@@ -225,8 +225,7 @@ TEST_CASE("expected shape reversion: a still G settles on the reference without 
     models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
     // A head with zero weights steps by nothing: the state follows the mean reversion alone.
     ad::ParamStore& store = trainer.generator().params();
-    for (std::size_t i = 0; i < store.params().size(); ++i)
-      if (store.params()[i].name.rfind("head", 0) == 0) store.param(i).value().setZero();
+    constant_step_head(store);  // its bias is zero too: G steps by nothing
     const Mat mean = store.find("mean_shape").value();
     const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
     models::AnimatorOptions o;
@@ -267,8 +266,7 @@ TEST_CASE("reversion room: a still G reaches an expected shape that lies beyond 
     config.reversion_room = room;
     models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
     ad::ParamStore& store = trainer.generator().params();
-    for (std::size_t i = 0; i < store.params().size(); ++i)
-      if (store.params()[i].name.rfind("head", 0) == 0) store.param(i).value().setZero();
+    constant_step_head(store);  // its bias is zero too: G steps by nothing
     const Mat mean = store.find("mean_shape").value();
     const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
     const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
