@@ -43,9 +43,15 @@ std::vector<int> parse_horizons(const std::string& text) {
   return out;
 }
 
-std::vector<TrackMatrix> load_split(const std::string& dir, const std::string& split) {
+/// A split's tracks; `files`, when given, gets each track's file and the file row where it starts
+/// (a file cut at a long gap gives several tracks), so the per-reference drift can name the face.
+std::vector<TrackMatrix> load_split(const std::string& dir, const std::string& split,
+                                    std::vector<metrics::ScoredTrack>* files = nullptr) {
   std::vector<TrackMatrix> out;
-  for (const Track& t : data::load_dataset(dir, split)) out.push_back(t.frames);
+  for (const Track& t : data::load_dataset(dir, split)) {
+    out.push_back(t.frames);
+    if (files != nullptr) files->push_back({t.file, t.start_frame});
+  }
   if (out.empty()) throw std::runtime_error(dir + ": split '" + split + "' has no tracks");
   return out;
 }
@@ -190,7 +196,7 @@ int run_eval(int argc, char** argv) {
 
   const auto t0 = std::chrono::steady_clock::now();
   const auto train = load_split(data_dir, train_split);
-  const auto test = load_split(data_dir, split);
+  const auto test = load_split(data_dir, split, &source.tracks);
   // The plausibility threshold is the 95th percentile of the scored split's own real frames.
   const metrics::MetricSuite suite = metrics::MetricSuite::fit(train, test);
   const double fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -217,7 +223,7 @@ int run_eval(int argc, char** argv) {
                 chosen.description.c_str(), chosen.file.c_str());
   std::printf("%ld references (%ld test windows), %d sample(s) each, last %d frames scored\n", r.references, r.test_windows,
               o.samples, metrics::kScoredFrames);
-  std::printf("%s", metrics::format_eval(r).c_str());
+  std::printf("%s", metrics::format_eval(r, source.tracks).c_str());
   if (!r.anchors.empty())
     std::printf("anchors (compute_anchors: transformed train windows vs all test windows):\n%s"
                 "the same, each metric divided by the real row's:\n%s",

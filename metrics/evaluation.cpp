@@ -125,6 +125,23 @@ std::string list_json(const std::vector<double>& d) {
   return out + "]";
 }
 
+/// Where a window of the scored split starts: its file and the file's row when the files are
+/// known (what `suhmo generate --reference FILE --frame ROW` takes), else the track index and row.
+ScoredTrack window_place(const std::vector<ScoredTrack>& tracks, const WindowOrigin& w) {
+  if (w.sequence < tracks.size()) return {tracks[w.sequence].file, tracks[w.sequence].first_frame + static_cast<long>(w.start)};
+  return {"track " + std::to_string(w.sequence), static_cast<long>(w.start)};
+}
+
+std::string by_reference_json(const std::vector<DriftReference>& refs, const std::vector<ScoredTrack>& tracks) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < refs.size(); ++i) {
+    const ScoredTrack place = window_place(tracks, refs[i].origin);
+    out += std::string(i ? "," : "") + "\n    {\"file\": " + str(place.file) + ", \"frame\": " + std::to_string(place.first_frame) +
+           ", \"implausible_share\": " + list_json(refs[i].implausible_share) + "}";
+  }
+  return out + (refs.empty() ? "]" : "\n  ]");
+}
+
 std::string drift_json(const std::vector<FrechetResult>& d) {
   std::string out = "[";
   for (std::size_t i = 0; i < d.size(); ++i) out += (i ? ", " : "") + num(d[i].distance);
@@ -184,14 +201,21 @@ std::vector<std::size_t> spread_indices(std::size_t n, std::size_t count) {
   return out;
 }
 
-std::vector<TrackMatrix> reference_windows(const std::vector<TrackMatrix>& tracks, int length, int stride, int max_count) {
-  auto all = cut_windows(tracks, length, stride);
+std::vector<WindowOrigin> reference_origins(const std::vector<TrackMatrix>& tracks, int length, int stride, int max_count) {
+  auto all = window_origins(tracks, length, stride);
   if (all.size() < 2)
     throw std::runtime_error("the test split yields " + std::to_string(all.size()) + " window(s) of " + std::to_string(length) +
                              " frames at stride " + std::to_string(stride) + "; at least 2 are needed (shorter --frames or --stride)");
   if (max_count <= 0 || static_cast<std::size_t>(max_count) >= all.size()) return all;
-  std::vector<TrackMatrix> out;
+  std::vector<WindowOrigin> out;
   for (std::size_t i : spread_indices(all.size(), static_cast<std::size_t>(max_count))) out.push_back(all[i]);
+  return out;
+}
+
+std::vector<TrackMatrix> reference_windows(const std::vector<TrackMatrix>& tracks, int length, int stride, int max_count) {
+  std::vector<TrackMatrix> out;
+  for (const WindowOrigin& w : reference_origins(tracks, length, stride, max_count))
+    out.emplace_back(tracks[w.sequence].middleRows(w.start, length));
   return out;
 }
 
@@ -202,7 +226,9 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
   const int F_max = max_horizon(o);
   EvalResult res;
   res.test_windows = static_cast<long>(cut_windows(test, F_max + 1, o.stride).size());
-  const auto refs = reference_windows(test, F_max + 1, o.stride, o.max_references);
+  const auto origins = reference_origins(test, F_max + 1, o.stride, o.max_references);
+  std::vector<TrackMatrix> refs;
+  for (const WindowOrigin& w : origins) refs.emplace_back(test[w.sequence].middleRows(w.start, F_max + 1));
   res.references = static_cast<long>(refs.size());
   const auto drift_idx = spread_indices(refs.size(), static_cast<std::size_t>(o.drift_references));
   std::vector<bool> is_drift(refs.size(), false);
@@ -255,7 +281,10 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
     std::vector<TrackMatrix> long_seqs, long_all;
     for (std::size_t i : drift_idx) {
       long_seqs.emplace_back(gen[i][0].middleRows(1, o.drift_frames));
-      for (const TrackMatrix& s : gen[i]) long_all.emplace_back(s.middleRows(1, o.drift_frames));
+      std::vector<TrackMatrix> own;
+      for (const TrackMatrix& s : gen[i]) own.emplace_back(s.middleRows(1, o.drift_frames));
+      res.drift_by_reference.push_back({origins[i], suite.implausible_drift(own, o.drift_block, o.drift_frames)});
+      long_all.insert(long_all.end(), own.begin(), own.end());
     }
     res.drift = suite.fld_drift(test, long_seqs, o.drift_block, o.drift_frames);
     res.implausible_drift = suite.implausible_drift(long_all, o.drift_block, o.drift_frames);
@@ -334,7 +363,8 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
        "and log RMS acceleration; every sample of every reference against every real test window (stride tau/4); KMD_tau_se its standard error\",\n"
        "    \"implausible_share\": \"share of generated frames whose Procrustes-aligned shape is farther from every real train shape "
        "than the 95th percentile of real test frames (real test = 0.05)\",\n"
-       "    \"drift\": \"FLD (sample 0) and implausible share (all samples) per 40-frame block of long generations\"\n  },\n";
+       "    \"drift\": \"FLD (sample 0) and implausible share (all samples) per 40-frame block of long generations; "
+       "by_reference: each drift reference's file, frame and own implausible share per block\"\n  },\n";
   j << "  \"source\": {\"kind\": " << str(s.kind) << ", \"path\": " << str(s.path) << ", \"iteration\": "
     << (s.iteration >= 0 ? std::to_string(s.iteration) : "null") << ", \"model_config\": " << str(s.model_config) << "},\n";
   j << "  \"data\": {\"dir\": " << str(s.data) << ", \"split\": " << str(s.split) << ", \"train_split\": " << str(s.train_split)
@@ -365,7 +395,7 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
   j << "  \"drift\": {\"block\": " << o.drift_block << ", \"references\": " << r.drift_references
     << ", \"fld\": " << drift_json(r.drift) << ", \"implausible_share\": " << list_json(r.implausible_drift)
     << ", \"reference_collapse\": " << num(r.reference_collapse) << ", \"reference_collapse_real_train\": " << num(r.reference_collapse_real)
-    << "},\n";
+    << ", \"by_reference\": " << by_reference_json(r.drift_by_reference, s.tracks) << "},\n";
   j << "  \"anchors\": {";
   for (std::size_t a = 0; a < r.anchors.size(); ++a)
     j << (a ? "," : "") << "\n    " << str(r.anchors[a].name) << ": "
@@ -377,7 +407,7 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
   return j.str();
 }
 
-std::string format_eval(const EvalResult& r) {
+std::string format_eval(const EvalResult& r, const std::vector<ScoredTrack>& tracks) {
   std::vector<int> taus;
   const MetricReport* any = r.horizons.empty() ? nullptr : &r.horizons.front().report;
   if (any != nullptr)
@@ -417,6 +447,23 @@ std::string format_eval(const EvalResult& r) {
     out += buf;
     for (double d : r.implausible_drift) {
       std::snprintf(buf, sizeof buf, " %.2f", d);
+      out += buf;
+    }
+    out += '\n';
+  }
+  if (!r.drift_by_reference.empty()) {
+    // The block mean hides which faces fail; the worst few references by their worst block name them.
+    std::vector<std::pair<double, std::size_t>> worst;
+    for (std::size_t i = 0; i < r.drift_by_reference.size(); ++i) {
+      const auto& share = r.drift_by_reference[i].implausible_share;
+      worst.emplace_back(share.empty() ? 0.0 : *std::max_element(share.begin(), share.end()), i);
+    }
+    std::sort(worst.begin(), worst.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    out += "worst drift references (largest block's implausible share):";
+    for (std::size_t k = 0; k < std::min<std::size_t>(3, worst.size()); ++k) {
+      const ScoredTrack place = window_place(tracks, r.drift_by_reference[worst[k].second].origin);
+      std::snprintf(buf, sizeof buf, " %s frame %ld %.2f%s", place.file.c_str(), place.first_frame, worst[k].first,
+                    k + 1 < std::min<std::size_t>(3, worst.size()) ? ";" : "");
       out += buf;
     }
     out += '\n';

@@ -20,7 +20,9 @@
 //  6. Drift: FLD of each 40-frame block of generated frames 1..drift_frames of sample 0 of the
 //     drift references against all frames of the test tracks (MetricSuite::fld_drift), and the
 //     implausible share of each block over all samples of the drift references, and whether
-//     the drift references all move the same way (reference_collapse, motion_stats.hpp).
+//     the drift references all move the same way (reference_collapse, motion_stats.hpp). Each
+//     drift reference's own implausible share per block is kept too, so a failing block can be
+//     traced to the faces that make it.
 //     KMD_tau (kernel.hpp) has no small-sample bias and so uses more data: the last 40 frames of
 //     EVERY sample against every tau-frame window of the whole test tracks (stride tau/4). The
 //     implausible share counts every frame of those last 40 frames of every sample.
@@ -85,6 +87,13 @@ struct HorizonResult {
   std::vector<ProtocolAnchor> anchors;
 };
 
+/// One drift reference's own curve, so a bad block can be traced to the faces that make it:
+/// where its window starts in the scored split, and its samples' implausible share per block.
+struct DriftReference {
+  WindowOrigin origin;
+  std::vector<double> implausible_share;
+};
+
 struct EvalResult {
   long references = 0;        ///< test windows used as references
   long test_windows = 0;      ///< test windows available before any subsetting
@@ -92,6 +101,7 @@ struct EvalResult {
   std::vector<FrechetResult> drift;   ///< FLD per block, sample 0 of the drift references
   std::vector<double> implausible_drift;  ///< implausible share per block, all samples of the drift references
   long drift_references = 0;
+  std::vector<DriftReference> drift_by_reference;  ///< in drift-reference order (model sources only)
   /// reference_collapse over the second half of the drift generations (all samples), and the
   /// same for real windows of that length cut from the train tracks, each window its own
   /// reference (NaN when there are too few of either).
@@ -101,8 +111,11 @@ struct EvalResult {
   double generation_seconds = 0, metric_seconds = 0;
 };
 
-/// Windows of `length` frames at `stride` cut from `tracks`, thinned to `max_count` evenly
-/// spread ones when max_count > 0. Throws std::runtime_error if fewer than 2.
+/// The origins of the windows of `length` frames at `stride` cut from `tracks`, thinned to
+/// `max_count` evenly spread ones when max_count > 0. Throws std::runtime_error if fewer than 2.
+std::vector<WindowOrigin> reference_origins(const std::vector<TrackMatrix>& tracks, int length, int stride, int max_count);
+
+/// The windows reference_origins points at.
 std::vector<TrackMatrix> reference_windows(const std::vector<TrackMatrix>& tracks, int length, int stride, int max_count);
 
 /// `count` indices spread evenly over [0, n) (all of them when count >= n), in increasing order.
@@ -120,6 +133,12 @@ EvalResult evaluate_sequences(const MetricSuite& suite, const std::vector<TrackM
                               const std::vector<TrackMatrix>& test, const EvalOptions& options,
                               const std::vector<TrackMatrix>& generated);
 
+/// A track of the scored split: its file, and the file's row where the track starts.
+struct ScoredTrack {
+  std::string file;
+  long first_frame = 0;
+};
+
 /// What the JSON says about the scored source (model or file).
 struct EvalSource {
   std::string kind;            ///< "model" or "generated"
@@ -127,13 +146,15 @@ struct EvalSource {
   std::string model_config;    ///< key=value lines (model only)
   long long iteration = -1;    ///< training iterations of the checkpoint (model only)
   std::string data, split, train_split;
+  std::vector<ScoredTrack> tracks;  ///< the scored split's tracks, in load order (empty: named by index)
 };
 
 /// The result as a JSON document: metric names (with the paper metric each is an analogue of),
 /// options, source, per-horizon scores, diversity, drift, protocol anchors and compute_anchors.
 std::string to_json(const EvalResult& result, const EvalOptions& options, const EvalSource& source);
 
-/// A plain-text table: one row per horizon and protocol anchor, then the drift curve.
-std::string format_eval(const EvalResult& result);
+/// A plain-text table: one row per horizon and protocol anchor, then the drift curve and the
+/// three worst drift references, named from `tracks` (the scored split's files; else track indices).
+std::string format_eval(const EvalResult& result, const std::vector<ScoredTrack>& tracks = {});
 
 }  // namespace suhmo::metrics

@@ -55,12 +55,17 @@ TrackMatrix normalize_by_first_frame(const TrackMatrix& seq) {
   return out;
 }
 
-std::vector<TrackMatrix> cut_windows(const std::vector<TrackMatrix>& seqs, int length, int stride) {
+std::vector<WindowOrigin> window_origins(const std::vector<TrackMatrix>& seqs, int length, int stride) {
   if (length < 1 || stride < 1) throw std::invalid_argument("cut_windows: length and stride must be positive");
+  std::vector<WindowOrigin> origins;
+  for (std::size_t i = 0; i < seqs.size(); ++i)
+    for (Eigen::Index start = 0; start + length <= seqs[i].rows(); start += stride) origins.push_back({i, start});
+  return origins;
+}
+
+std::vector<TrackMatrix> cut_windows(const std::vector<TrackMatrix>& seqs, int length, int stride) {
   std::vector<TrackMatrix> windows;
-  for (const TrackMatrix& s : seqs)
-    for (Eigen::Index start = 0; start + length <= s.rows(); start += stride)
-      windows.emplace_back(s.middleRows(start, length));
+  for (const WindowOrigin& o : window_origins(seqs, length, stride)) windows.emplace_back(seqs[o.sequence].middleRows(o.start, length));
   return windows;
 }
 

@@ -34,6 +34,15 @@ TrackMatrix normalize_frames(const TrackMatrix& seq);
 /// within the sequence stay visible (for motion features and motion maps).
 TrackMatrix normalize_by_first_frame(const TrackMatrix& seq);
 
+/// Where a window starts: which sequence, and its first row there.
+struct WindowOrigin {
+  std::size_t sequence = 0;
+  Eigen::Index start = 0;
+};
+
+/// The origins of the windows cut_windows cuts, in the same order.
+std::vector<WindowOrigin> window_origins(const std::vector<TrackMatrix>& seqs, int length, int stride);
+
 /// All windows of `length` frames starting every `stride` frames; shorter sequences give none.
 std::vector<TrackMatrix> cut_windows(const std::vector<TrackMatrix>& seqs, int length, int stride);
 

@@ -136,3 +136,56 @@ TEST_CASE("eval protocol: options are validated", "[eval]") {
   // Too few test windows for the horizon is a clear error, not an empty report.
   CHECK_THROWS_AS(reference_windows(fixture_data().test, 100000, 20, 0), std::runtime_error);
 }
+
+TEST_CASE("eval protocol: the drift is traced to the references that make it", "[eval]") {
+  // References from the second test track get a face whose mouth has slid off it; those from the
+  // first are held still. Each drift reference keeps its own curve and where its window starts.
+  EvalOptions o = small_options();
+  o.stride = 40;
+  o.drift_references = 4;
+  const auto& test = fixture_data().test;
+  REQUIRE(test.size() == 2);
+  const auto from_second = [&](const Eigen::RowVectorXd& ref) {
+    for (Eigen::Index t = 0; t < test[1].rows(); ++t)
+      if (test[1].row(t) == ref) return true;
+    return false;
+  };
+  std::vector<Eigen::RowVectorXd> drift_refs;
+  GenerateFn generate = [&](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t) {
+    Eigen::RowVectorXd frame = ref;
+    if (from_second(ref)) {
+      const double size = frame_geometry(ref).rms_radius;
+      for (int p = 48; p < 68; ++p) frame[2 * p + 1] += 1.5 * size;
+    }
+    if (frames >= o.drift_frames) drift_refs.push_back(ref);
+    TrackMatrix seq = frame.replicate(frames + 1, 1);
+    seq.row(0) = ref;
+    return std::vector<TrackMatrix>(static_cast<std::size_t>(samples), seq);
+  };
+  // Calibrated on the test tracks, so the implausible share is measured (as `suhmo eval` fits it).
+  const MetricSuite calibrated = MetricSuite::fit(fixture_data().train, test);
+  const EvalResult r = evaluate_generator(calibrated, fixture_data().train, test, o, generate);
+  REQUIRE(r.drift_by_reference.size() == 4);
+  REQUIRE(drift_refs.size() == 4);
+  REQUIRE(r.implausible_drift.size() == 3);
+  for (std::size_t b = 0; b < r.implausible_drift.size(); ++b) {
+    double mean = 0;
+    for (const DriftReference& d : r.drift_by_reference) mean += d.implausible_share.at(b) / 4.0;
+    CHECK(r.implausible_drift[b] == Approx(mean));  // equal samples and frames per reference
+  }
+  for (std::size_t k = 0; k < 4; ++k) {
+    const DriftReference& d = r.drift_by_reference[k];
+    INFO("drift reference " << k);
+    CHECK(test[d.origin.sequence].row(d.origin.start) == drift_refs[k]);
+    for (double share : d.implausible_share) CHECK(share == (d.origin.sequence == 1 ? 1.0 : 0.0));
+  }
+  // The text names the worst references by file and frame; the JSON lists all of them.
+  const std::vector<ScoredTrack> files{{"a.npy", 0}, {"b.npy", 300}};
+  const std::string text = format_eval(r, files);
+  CHECK(text.find("worst drift references (largest block's implausible share): b.npy frame 3") != std::string::npos);
+  EvalSource source;
+  source.tracks = files;
+  const std::string json = to_json(r, o, source);
+  CHECK(json.find("{\"file\": \"b.npy\", \"frame\": 3") != std::string::npos);
+  CHECK(json.find("{\"file\": \"a.npy\", \"frame\": 0, \"implausible_share\": [0, 0, 0]}") != std::string::npos);
+}

@@ -91,6 +91,16 @@ TEST_CASE("first-frame normalisation keeps motion inside the window", "[metrics]
 TEST_CASE("cut_windows and the motion window layout", "[metrics]") {
   const std::vector<TrackMatrix> seqs{base_face().replicate(45, 1), base_face().replicate(9, 1)};
   REQUIRE(cut_windows(seqs, 10, 5).size() == 8);  // starts 0, 5, ..., 35 of the first; none of the second
+  const std::vector<TrackMatrix> two{base_face().replicate(12, 1), translated(base_face().replicate(25, 1), 3.0, 0.0)};
+  const auto origins = window_origins(two, 10, 7);  // starts 0 of the first; 0, 7, 14 of the second
+  const auto windows = cut_windows(two, 10, 7);
+  REQUIRE(origins.size() == 4);
+  REQUIRE(windows.size() == 4);
+  REQUIRE(origins[0].sequence == 0);
+  REQUIRE(origins[3].sequence == 1);
+  REQUIRE(origins[3].start == 14);
+  for (std::size_t i = 0; i < origins.size(); ++i)
+    REQUIRE(windows[i] == two[origins[i].sequence].middleRows(origins[i].start, 10));
   const TrackMatrix seq = translated(base_face().replicate(10, 1), 1.0, -2.0);
   const double s = frame_geometry(seq.row(0)).rms_radius;
   const Eigen::MatrixXd f = motion_window_features({seq}, 10);
