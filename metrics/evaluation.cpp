@@ -225,7 +225,7 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
   if (o.max_references == 1) throw std::invalid_argument("max-references must be 0 (all) or at least 2");
   const int F_max = max_horizon(o);
   EvalResult res;
-  res.test_windows = static_cast<long>(cut_windows(test, F_max + 1, o.stride).size());
+  res.test_windows = static_cast<long>(window_origins(test, F_max + 1, o.stride).size());
   const auto origins = reference_origins(test, F_max + 1, o.stride, o.max_references);
   std::vector<TrackMatrix> refs;
   for (const WindowOrigin& w : origins) refs.emplace_back(test[w.sequence].middleRows(w.start, F_max + 1));

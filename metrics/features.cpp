@@ -56,7 +56,7 @@ TrackMatrix normalize_by_first_frame(const TrackMatrix& seq) {
 }
 
 std::vector<WindowOrigin> window_origins(const std::vector<TrackMatrix>& seqs, int length, int stride) {
-  if (length < 1 || stride < 1) throw std::invalid_argument("cut_windows: length and stride must be positive");
+  if (length < 1 || stride < 1) throw std::invalid_argument("window length and stride must be positive");
   std::vector<WindowOrigin> origins;
   for (std::size_t i = 0; i < seqs.size(); ++i)
     for (Eigen::Index start = 0; start + length <= seqs[i].rows(); start += stride) origins.push_back({i, start});
