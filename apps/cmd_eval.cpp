@@ -46,7 +46,7 @@ std::vector<int> parse_horizons(const std::string& text) {
 /// A split's tracks; `files`, when given, gets each track's file and the file row where it starts
 /// (a file cut at a long gap gives several tracks), so the per-reference drift can name the face.
 std::vector<TrackMatrix> load_split(const std::string& dir, const std::string& split,
-                                    std::vector<metrics::ScoredTrack>* files = nullptr) {
+                                    std::vector<metrics::FileRow>* files = nullptr) {
   std::vector<TrackMatrix> out;
   for (const Track& t : data::load_dataset(dir, split)) {
     out.push_back(t.frames);

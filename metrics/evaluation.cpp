@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -127,16 +128,16 @@ std::string list_json(const std::vector<double>& d) {
 
 /// Where a window of the scored split starts: its file and the file's row when the files are
 /// known (what `suhmo generate --reference FILE --frame ROW` takes), else the track index and row.
-ScoredTrack window_place(const std::vector<ScoredTrack>& tracks, const WindowOrigin& w) {
-  if (w.sequence < tracks.size()) return {tracks[w.sequence].file, tracks[w.sequence].first_frame + static_cast<long>(w.start)};
+FileRow window_place(const std::vector<FileRow>& tracks, const WindowOrigin& w) {
+  if (w.sequence < tracks.size()) return {tracks[w.sequence].file, tracks[w.sequence].row + static_cast<long>(w.start)};
   return {"track " + std::to_string(w.sequence), static_cast<long>(w.start)};
 }
 
-std::string by_reference_json(const std::vector<DriftReference>& refs, const std::vector<ScoredTrack>& tracks) {
+std::string by_reference_json(const std::vector<DriftReference>& refs, const std::vector<FileRow>& tracks) {
   std::string out = "[";
   for (std::size_t i = 0; i < refs.size(); ++i) {
-    const ScoredTrack place = window_place(tracks, refs[i].origin);
-    out += std::string(i ? "," : "") + "\n    {\"file\": " + str(place.file) + ", \"frame\": " + std::to_string(place.first_frame) +
+    const FileRow place = window_place(tracks, refs[i].origin);
+    out += std::string(i ? "," : "") + "\n    {\"file\": " + str(place.file) + ", \"frame\": " + std::to_string(place.row) +
            ", \"implausible_share\": " + list_json(refs[i].implausible_share) + "}";
   }
   return out + (refs.empty() ? "]" : "\n  ]");
@@ -284,7 +285,7 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
       std::vector<TrackMatrix> own;
       for (const TrackMatrix& s : gen[i]) own.emplace_back(s.middleRows(1, o.drift_frames));
       res.drift_by_reference.push_back({origins[i], suite.implausible_drift(own, o.drift_block, o.drift_frames)});
-      long_all.insert(long_all.end(), own.begin(), own.end());
+      long_all.insert(long_all.end(), std::make_move_iterator(own.begin()), std::make_move_iterator(own.end()));
     }
     res.drift = suite.fld_drift(test, long_seqs, o.drift_block, o.drift_frames);
     res.implausible_drift = suite.implausible_drift(long_all, o.drift_block, o.drift_frames);
@@ -407,7 +408,7 @@ std::string to_json(const EvalResult& r, const EvalOptions& o, const EvalSource&
   return j.str();
 }
 
-std::string format_eval(const EvalResult& r, const std::vector<ScoredTrack>& tracks) {
+std::string format_eval(const EvalResult& r, const std::vector<FileRow>& tracks) {
   std::vector<int> taus;
   const MetricReport* any = r.horizons.empty() ? nullptr : &r.horizons.front().report;
   if (any != nullptr)
@@ -461,8 +462,8 @@ std::string format_eval(const EvalResult& r, const std::vector<ScoredTrack>& tra
     std::sort(worst.begin(), worst.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     out += "worst drift references (largest block's implausible share):";
     for (std::size_t k = 0; k < std::min<std::size_t>(3, worst.size()); ++k) {
-      const ScoredTrack place = window_place(tracks, r.drift_by_reference[worst[k].second].origin);
-      std::snprintf(buf, sizeof buf, " %s frame %ld %.2f%s", place.file.c_str(), place.first_frame, worst[k].first,
+      const FileRow place = window_place(tracks, r.drift_by_reference[worst[k].second].origin);
+      std::snprintf(buf, sizeof buf, " %s frame %ld %.2f%s", place.file.c_str(), place.row, worst[k].first,
                     k + 1 < std::min<std::size_t>(3, worst.size()) ? ";" : "");
       out += buf;
     }

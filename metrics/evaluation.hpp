@@ -133,10 +133,10 @@ EvalResult evaluate_sequences(const MetricSuite& suite, const std::vector<TrackM
                               const std::vector<TrackMatrix>& test, const EvalOptions& options,
                               const std::vector<TrackMatrix>& generated);
 
-/// A track of the scored split: its file, and the file's row where the track starts.
-struct ScoredTrack {
+/// A row of a data file: where a track of the scored split starts, or where a window of it does.
+struct FileRow {
   std::string file;
-  long first_frame = 0;
+  long row = 0;
 };
 
 /// What the JSON says about the scored source (model or file).
@@ -146,7 +146,7 @@ struct EvalSource {
   std::string model_config;    ///< key=value lines (model only)
   long long iteration = -1;    ///< training iterations of the checkpoint (model only)
   std::string data, split, train_split;
-  std::vector<ScoredTrack> tracks;  ///< the scored split's tracks, in load order (empty: named by index)
+  std::vector<FileRow> tracks;  ///< where each track of the scored split starts, in load order (empty: named by index)
 };
 
 /// The result as a JSON document: metric names (with the paper metric each is an analogue of),
@@ -155,6 +155,6 @@ std::string to_json(const EvalResult& result, const EvalOptions& options, const 
 
 /// A plain-text table: one row per horizon and protocol anchor, then the drift curve and the
 /// three worst drift references, named from `tracks` (the scored split's files; else track indices).
-std::string format_eval(const EvalResult& result, const std::vector<ScoredTrack>& tracks = {});
+std::string format_eval(const EvalResult& result, const std::vector<FileRow>& tracks = {});
 
 }  // namespace suhmo::metrics

@@ -180,7 +180,7 @@ TEST_CASE("eval protocol: the drift is traced to the references that make it", "
     for (double share : d.implausible_share) CHECK(share == (d.origin.sequence == 1 ? 1.0 : 0.0));
   }
   // The text names the worst references by file and frame; the JSON lists all of them.
-  const std::vector<ScoredTrack> files{{"a.npy", 0}, {"b.npy", 300}};
+  const std::vector<FileRow> files{{"a.npy", 0}, {"b.npy", 300}};
   const std::string text = format_eval(r, files);
   CHECK(text.find("worst drift references (largest block's implausible share): b.npy frame 3") != std::string::npos);
   EvalSource source;
