@@ -4,12 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include "apps/run_dir.hpp"
 #include "autograd/tape.hpp"
 #include "io/atomic_file.hpp"
+#include "io/read_file.hpp"
 #include "metrics/validation.hpp"
 #include "models/animator.hpp"
 
@@ -23,15 +23,6 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
   std::vector<TrackMatrix> out;
   for (const Track& t : tracks) out.push_back(t.frames);
   return out;
-}
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (!in && !in.eof()) throw std::runtime_error("cannot read " + path);
-  return ss.str();
 }
 
 std::int64_t checkpoint_iteration(const std::string& file) {
@@ -81,7 +72,7 @@ constexpr const char* kDiscriminatorLogHeader =
 std::string discriminator_log_until(const std::string& path, std::int64_t iteration) {
   std::string kept = std::string(kDiscriminatorLogHeader) + "\n";
   if (!fs::exists(path)) return kept;
-  std::istringstream lines(read_bytes(path));
+  std::istringstream lines(io::read_file(path));
   std::string line;
   if (!std::getline(lines, line) || line != kDiscriminatorLogHeader)
     throw std::runtime_error(path + ": not a discriminator log (its first line is not '" + kDiscriminatorLogHeader + "')");
@@ -111,7 +102,7 @@ void SnapshotSelection::copy_to_best(std::int64_t iteration) const {
   std::error_code ec;
   fs::create_directories(best_path(run_), ec);
   if (ec) throw std::runtime_error("cannot create " + best_path(run_) + ": " + ec.message());
-  io::write_file_atomic(checkpoint_path(best_path(run_)), read_bytes(from));
+  io::write_file_atomic(checkpoint_path(best_path(run_)), io::read_file(from));
 }
 
 void SnapshotSelection::log_discriminator(models::Trainer& trainer, std::int64_t iteration) const {

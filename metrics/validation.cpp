@@ -39,6 +39,7 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   if (o.horizon < 2 * kScoredFrames) fail("horizon must be >= 80");
   if (o.stride < 1) fail("stride must be positive");
   if (o.drift_references < 1 || o.drift_references > o.references) fail("drift_references must be in [1, references]");
+  if (o.atypical_references < 0) fail("atypical_references must be >= 0");
   if (o.block < 1 || o.drift_frames < o.block) fail("drift_frames must be >= block >= 1");
   if (validation.empty()) fail("no validation tracks");
   suite_ = MetricSuite::fit(train, validation, config);
@@ -55,6 +56,24 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   for (std::size_t i : spread_indices(candidates.size(), static_cast<std::size_t>(o.references))) refs_.push_back(candidates[i]);
   is_drift_.assign(refs_.size(), false);
   for (std::size_t i : spread_indices(refs_.size(), static_cast<std::size_t>(o.drift_references))) is_drift_[i] = true;
+  // Rare faces too: the evenly spread references start from typical frames, and a generator that
+  // cannot leave a rare expression (a wide laugh held for 400 frames) fails only from such a start.
+  // Per track, the window start whose frame lies farthest from the train bank; the farthest
+  // `atypical_references` of these join as drift references, whatever the threshold says of them
+  // (the rule's bar is relative to their real continuations).
+  std::vector<std::pair<double, TrackMatrix>> farthest;
+  for (const TrackMatrix& track : validation) {
+    const Eigen::Index starts = track.rows() - o.horizon;
+    if (starts < 1) continue;
+    Eigen::Index start = 0;
+    const double distance = suite_.plausibility().distances(TrackMatrix(track.topRows(starts))).maxCoeff(&start);
+    farthest.emplace_back(distance, track.middleRows(start, o.horizon + 1));
+  }
+  std::stable_sort(farthest.begin(), farthest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (std::size_t k = 0; k < farthest.size() && k < static_cast<std::size_t>(o.atypical_references); ++k) {
+    refs_.push_back(std::move(farthest[k].second));
+    is_drift_.push_back(true);
+  }
   std::vector<TrackMatrix> real_continuations;
   for (std::size_t i = 0; i < refs_.size(); ++i)
     if (is_drift_[i]) real_continuations.emplace_back(refs_[i].middleRows(1, o.horizon));

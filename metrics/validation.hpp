@@ -7,7 +7,11 @@
 // are validation windows of horizon + 1 frames cut at `stride` whose first frame is itself
 // plausible (a real frame beyond the threshold would make a perfect model look implausible),
 // `references` of them evenly spread; `drift_references` of those (evenly spread) are also
-// generated out to `drift_frames`. Everything is deterministic given the options.
+// generated out to `drift_frames`. Then the rare faces: per validation track, the window whose
+// first frame lies farthest from the train bank, and the `atypical_references` farthest of those
+// are added, each also a drift reference (threshold or not: the implausibility bar is relative to
+// the real continuations of the drift references, theirs included). Everything is deterministic
+// given the options.
 //
 // score(generate), per snapshot:
 //   implausible_blocks     implausible share of every `block`-frame block of generated frames
@@ -57,6 +61,7 @@ struct ValidationOptions {
   int horizon = 80;          ///< frames generated per reference (>= 80: speed ratio and diversity at 80)
   int stride = 20;           ///< between candidate validation windows
   int drift_references = 8;  ///< of the references, also generated to drift_frames
+  int atypical_references = 3;  ///< rare-face references added (one per track at most), drift references too
   int drift_frames = 400;
   int block = 40;
   std::uint64_t seed = 1;

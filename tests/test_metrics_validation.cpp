@@ -81,7 +81,7 @@ GenerateFn random_walk(double speed) {
 TEST_CASE("validation scorer: real motion is admitted and beats static and random-walk generators", "[metrics][validation]") {
   if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();
-  CHECK(f.scorer.references().size() == 24);
+  CHECK(f.scorer.references().size() == 24 + 3);  // evenly spread, then the rare faces
   const ValidationScore good = f.scorer.score(real_motion(f.validation));
   const ValidationScore bad_still = f.scorer.score(still());
   const ValidationScore bad_walk = f.scorer.score(random_walk(mean_speed(f.validation)));
@@ -111,6 +111,43 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
   // time on a shared CI machine varies several-fold, so this only guards against a gross slowdown.
   CHECK(good.seconds < 60.0);
   CHECK(ValidationScorer::csv_row(good).find(',') != std::string::npos);
+}
+
+TEST_CASE("validation scorer: the rarest face of each track joins the drift references", "[metrics][validation]") {
+  if (suhmo::testing::skip_without_real_landmarks()) return;
+  const Fixture& f = fixture();
+  const ValidationOptions& o = f.scorer.options();
+  const PlausibilityModel& plausibility = f.scorer.suite().plausibility();
+  // Per track, the farthest frame that can start a whole window; the 3 farthest of those.
+  std::vector<std::pair<double, Eigen::RowVectorXd>> farthest;
+  for (const TrackMatrix& track : f.validation) {
+    if (track.rows() <= o.horizon) continue;
+    Eigen::Index at = 0;
+    const double d = plausibility.distances(TrackMatrix(track.topRows(track.rows() - o.horizon))).maxCoeff(&at);
+    farthest.emplace_back(d, track.row(at));
+  }
+  REQUIRE(farthest.size() >= 4);
+  std::sort(farthest.begin(), farthest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  const auto& refs = f.scorer.references();
+  REQUIRE(refs.size() == 27);
+  for (std::size_t k = 0; k < 3; ++k) {
+    CHECK(refs[24 + k].row(0) == farthest[k].second);
+    CHECK(refs[24 + k].rows() == o.horizon + 1);
+  }
+  CHECK(farthest[0].first > plausibility.threshold());  // a face the yardstick calls rare
+
+  // Without them the references are the evenly spread ones alone, and a generator that holds
+  // every reference still makes no implausible block: the rare faces are what it fails on.
+  ValidationOptions none = o;
+  none.atypical_references = 0;
+  const ValidationScorer typical(f.train, f.validation, none);
+  REQUIRE(typical.references().size() == 24);
+  for (std::size_t i = 0; i < 24; ++i) CHECK(typical.references()[i] == refs[i]);
+  const ValidationScore held_typical = typical.score(still()), held_all = f.scorer.score(still());
+  INFO("typical only: " << ValidationScorer::csv_row(held_typical) << "\nwith rare faces: " << ValidationScorer::csv_row(held_all));
+  CHECK(held_typical.max_block_implausible == 0.0);
+  CHECK(held_all.max_block_implausible > 0.0);
+  CHECK(f.scorer.real_implausible() > typical.real_implausible());
 }
 
 TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {
@@ -150,4 +187,7 @@ TEST_CASE("validation scorer: bad options and too little validation data", "[met
   o.horizon = 40;
   CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
   CHECK_THROWS_AS(ValidationScorer(tiny, {}, {}), std::invalid_argument);
+  o = {};
+  o.atypical_references = -1;
+  CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
 }

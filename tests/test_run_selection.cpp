@@ -267,3 +267,40 @@ TEST_CASE("selection: scoring snapshots does not change training, and a resumed 
   CHECK(slurp(dir / "resumed" / "validation.csv") == slurp(selected_run() / "validation.csv"));
   CHECK(slurp(dir / "resumed" / "discriminator.csv") == slurp(selected_run() / "discriminator.csv"));
 }
+
+TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice; --apply makes a choice the run's", "[reliability][selection]") {
+  const fs::path dir = temp_dir("select");
+  const fs::path run = dir / "run";
+  fs::copy(selected_run(), run, fs::copy_options::recursive);
+  const std::string rows = slurp(run / "validation.csv"), best = slurp(run / "best" / "checkpoint.bin");
+
+  // The scorer reads nothing of training's state: the same binary scores every snapshot as
+  // training did, byte for byte, and chooses the same one. Without --apply the run is untouched.
+  const Result r = exec_ok({"select", "--model", run.string(), "--csv", (dir / "rows.csv").string()});
+  CHECK(slurp(dir / "rows.csv") == rows);
+  const std::string chosen = best == slurp(run / "snapshots" / "00000004" / "checkpoint.bin") ? "4" : "2";
+  CHECK(contains(r.out, "chosen: snapshot " + chosen + " "));
+  CHECK(contains(r.out, "snapshot 2: selection score"));
+  CHECK(slurp(run / "validation.csv") == rows);
+  CHECK(slurp(run / "best" / "checkpoint.bin") == best);
+  CHECK_FALSE(fs::exists(run / "validation.csv.select"));
+  CHECK_FALSE(fs::exists(run / "validation.csv.previous"));
+
+  // --apply on a run whose selection was lost: the rows and RUNDIR/best come back, the old rows kept.
+  fs::remove_all(run / "best");
+  spit(run / "validation.csv", "iteration,selection,best\n2,1,1\n");
+  exec_ok({"select", "--model", run.string(), "--apply"});
+  CHECK(slurp(run / "validation.csv") == rows);
+  CHECK(slurp(run / "validation.csv.previous") == "iteration,selection,best\n2,1,1\n");
+  CHECK(slurp(run / "best" / "checkpoint.bin") == best);
+
+  // Bad input: a clear one-line error, nothing written.
+  expect_error({"select"}, 2, {"--model RUNDIR is required"});
+  expect_error({"select", "--model", (dir / "missing").string()}, 2, {"--model", "is not a run directory"});
+  expect_error({"select", "--model", run.string(), "--csv", (dir / "rows.csv").string()}, 2, {"--csv", "exists"});
+  const fs::path plain = dir / "plain";
+  exec_ok(train_args(plain, 2));
+  expect_error({"select", "--model", plain.string()}, 1, {"has no snapshots", "--keep-every"});
+  fs::create_directories(dir / "empty");
+  expect_error({"select", "--model", (dir / "empty").string()}, 1, {"has no checkpoint.bin"});
+}

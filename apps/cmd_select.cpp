@@ -1,0 +1,150 @@
+// suhmo select: scores every kept snapshot of a finished run on its validation split again, with
+// this binary's validation scorer, and says which one the rule chooses. Training scores each
+// snapshot once, as it is kept; when the scorer changes (other references, another rule), a run
+// need not be trained again to be chosen by it, because the scorer reads nothing of training's
+// random state (apps/snapshot_selection.hpp). By default only prints (and with --csv writes the
+// rows); --apply makes the choice the run's: RUNDIR/validation.csv and RUNDIR/best are replaced,
+// the previous validation.csv kept as validation.csv.previous.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+
+#include "apps/cli_files.hpp"
+#include "apps/run_data.hpp"
+#include "apps/run_dir.hpp"
+#include "apps/snapshot_selection.hpp"
+#include "autograd/tape.hpp"
+#include "data/split.hpp"
+#include "io/atomic_file.hpp"
+#include "io/dir_lock.hpp"
+#include "io/read_file.hpp"
+#include "metrics/selection.hpp"
+#include "models/animator.hpp"
+#include "nn/checkpoint.hpp"
+
+namespace suhmo::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// The kept snapshots' iterations, in increasing order.
+std::vector<std::int64_t> snapshot_iterations(const std::string& run) {
+  std::vector<std::int64_t> out;
+  const std::string dir = snapshots_path(run);
+  if (!fs::is_directory(dir)) throw std::runtime_error(run + " has no snapshots (" + dir + "): it was trained without --keep-every");
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() == 8 && name.find_first_not_of("0123456789") == std::string::npos && fs::exists(checkpoint_path(e.path().string())))
+      out.push_back(std::stoll(name));
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw std::runtime_error(dir + " holds no snapshot checkpoint");
+  return out;
+}
+
+int run_select(int argc, char** argv) {
+  cxxopts::Options opts(argv[0],
+                        "Score every kept snapshot of a run on its validation split again, with this binary's validation scorer,\n"
+                        "and choose among them by the selection rule (docs/training.md, \"Data, validation split and snapshot selection\").\n"
+                        "Prints one line per snapshot and the choice; changes nothing in the run unless --apply.");
+  // clang-format off
+  opts.add_options()
+    ("model", "run directory trained with --keep-every and a validation split", cxxopts::value<std::string>())
+    ("csv", "write the rows (the columns of RUNDIR/validation.csv) to this new file", cxxopts::value<std::string>())
+    ("apply", "make the choice the run's: replace RUNDIR/validation.csv (the old one kept as validation.csv.previous) "
+              "and RUNDIR/best")
+    ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
+    ("h,help", "show this help");
+  // clang-format on
+  auto a = parse_strict(opts, argc, argv);
+  if (a.count("help")) {
+    std::printf("%s\n", opts.help().c_str());
+    return 0;
+  }
+  if (!a.count("model")) throw UsageError("--model RUNDIR is required");
+  const std::string run = a["model"].as<std::string>();
+  if (!fs::is_directory(run)) throw UsageError("--model " + run + " is not a run directory");
+  const std::string csv = a.count("csv") ? a["csv"].as<std::string>() : "";
+  if (a.count("csv") && csv.empty()) throw UsageError("--csv needs a file path");
+  if (!csv.empty() && fs::exists(csv)) throw UsageError("--csv " + csv + " exists; name a new file");
+  require_files({{"--csv", csv}}, {});
+  const bool apply = a.count("apply") > 0;
+  set_threads(a["threads"].as<int>());
+
+  const std::string last = checkpoint_path(run);
+  if (!fs::exists(last)) throw std::runtime_error(run + " has no checkpoint.bin: not a run directory");
+  // No trainer may write the run meanwhile; with --apply this process writes it.
+  const io::DirectoryLock lock(run);
+  const nn::Checkpoint checkpoint = nn::load_checkpoint(last);
+  if (!checkpoint.extra.count(kRunDataKey))
+    throw std::runtime_error(last + " does not record the run's dataset and validation split, so they cannot be rebuilt");
+  RunData data;
+  try {
+    data = prepare_resumed_run_data(RunDataRequest{}, run, checkpoint);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("the run's validation split cannot be rebuilt: ") + e.what());
+  }
+  if (data.validation.empty()) throw std::runtime_error(run + " was trained without a validation split: there is nothing to choose on");
+  const std::vector<std::int64_t> iterations = snapshot_iterations(run);
+  std::printf("suhmo select: %s, %zu snapshots, validation split %s (%zu tracks) of %s\n", run.c_str(), iterations.size(),
+              data::join_identities(data.validation_identities).c_str(), data.validation.size(), data.dir.c_str());
+  const SnapshotScorer scorer = make_snapshot_scorer(data);
+
+  // The rows go to a scratch file in the run first, so a kill leaves the run as it was.
+  const std::string scratch = run + "/validation.csv.select";
+  std::error_code ec;
+  fs::remove(scratch, ec);
+  std::optional<std::int64_t> chosen;
+  {
+    metrics::SelectionLog log(scratch, 0);
+    for (std::int64_t it : iterations) {
+      const std::string file = checkpoint_path(snapshot_path(run, it));
+      models::LoadedGenerator g = models::load_generator(file);
+      metrics::SnapshotScore s;
+      {
+        ad::NoGrad no_grad;
+        s = scorer(*g.generator);
+      }
+      const bool best = log.add(it, s);
+      std::printf("snapshot %lld: selection score %.4g%s%s\n", static_cast<long long>(it), s.selection,
+                  s.note.empty() ? "" : ", rejected: ", s.note.c_str());
+      std::fflush(stdout);
+      if (best) chosen = it;
+    }
+  }
+  if (!chosen) {
+    fs::remove(scratch, ec);
+    throw std::runtime_error("no snapshot of " + run + " could be scored (every score is non-finite)");
+  }
+  std::printf("chosen: snapshot %lld (%s)\n", static_cast<long long>(*chosen), checkpoint_path(snapshot_path(run, *chosen)).c_str());
+  const std::string before = checkpoint_path(best_path(run));
+  if (fs::exists(before)) {
+    const auto c = nn::load_checkpoint(before).extra;
+    const auto it = c.find("iteration");
+    if (it != c.end()) std::printf("the run's selection so far: snapshot %s\n", it->second.c_str());
+  }
+  if (!csv.empty()) {
+    io::write_file_atomic(csv, io::read_file(scratch));
+    std::printf("wrote %s\n", csv.c_str());
+  }
+  if (apply) {
+    const std::string current = validation_path(run);
+    if (fs::exists(current)) io::write_file_atomic(current + ".previous", io::read_file(current));
+    // The rows first: they decide, and a later --resume brings RUNDIR/best in line with them.
+    fs::rename(scratch, current);
+    fs::create_directories(best_path(run), ec);
+    if (ec) throw std::runtime_error("cannot create " + best_path(run) + ": " + ec.message());
+    io::write_file_atomic(before, io::read_file(checkpoint_path(snapshot_path(run, *chosen))));
+    std::printf("applied: %s and %s\n", current.c_str(), before.c_str());
+  } else {
+    fs::remove(scratch, ec);
+  }
+  return 0;
+}
+
+}  // namespace
+
+SUHMO_COMMAND("select", "score a run's snapshots on its validation split again and choose among them", run_select);
+
+}  // namespace suhmo::cli
