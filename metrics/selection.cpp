@@ -83,15 +83,16 @@ SelectionLog::SelectionLog(std::string path, std::int64_t keep_through) : path_(
 bool SelectionLog::add(std::int64_t iteration, const SnapshotScore& score) {
   const std::string header = header_for(score);
   if (!header_.empty() && header != header_)
-    throw std::runtime_error(path_ + ": its columns (" + header_ + ") differ from this run's validation metrics (" + header + ")");
+    throw std::runtime_error(path_ + ": its columns (" + header_ + ") differ from this run's validation metrics (" + header +
+                             "); `suhmo select --model RUNDIR --apply` scores the run's snapshots again with this binary");
   header_ = header;
   const bool best = better_snapshot(score.selection, best_score_);
   std::string row = std::to_string(iteration);
-  for (const auto& [name, value] : score.metrics) row += "," + number(value);
+  for (const auto& [name, value] : score.metrics) row.append(",").append(number(value));
   std::string note = score.note;  // free text in one CSV field
   for (char& c : note)
     if (c == ',' || c == '\n' || c == '"') c = ';';
-  row += "," + number(score.selection) + (best ? ",1," : ",0,") + note;
+  row.append(",").append(number(score.selection)).append(best ? ",1," : ",0,").append(note);
   rows_.push_back(row);
   try {
     write();

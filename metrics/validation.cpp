@@ -39,7 +39,7 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   if (o.horizon < 2 * kScoredFrames) fail("horizon must be >= 80");
   if (o.stride < 1) fail("stride must be positive");
   if (o.drift_references < 1 || o.drift_references > o.references) fail("drift_references must be in [1, references]");
-  if (o.atypical_references < 0) fail("atypical_references must be >= 0");
+  if (o.rare_references < 0) fail("rare_references must be >= 0");
   if (o.block < 1 || o.drift_frames < o.block) fail("drift_frames must be >= block >= 1");
   if (validation.empty()) fail("no validation tracks");
   suite_ = MetricSuite::fit(train, validation, config);
@@ -56,11 +56,10 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   for (std::size_t i : spread_indices(candidates.size(), static_cast<std::size_t>(o.references))) refs_.push_back(candidates[i]);
   is_drift_.assign(refs_.size(), false);
   for (std::size_t i : spread_indices(refs_.size(), static_cast<std::size_t>(o.drift_references))) is_drift_[i] = true;
-  // Rare faces too: the evenly spread references start from typical frames, and a generator that
-  // cannot leave a rare expression (a wide laugh held for 400 frames) fails only from such a start.
-  // Per track, the window start whose frame lies farthest from the train bank; the farthest
-  // `atypical_references` of these join as drift references, whatever the threshold says of them
-  // (the rule's bar is relative to their real continuations).
+  // Rare faces apart: the evenly spread references start from typical frames, and a generator
+  // that cannot leave a rare expression or head turn (held for 400 frames) fails only from such
+  // a start. Per track, the window start whose frame lies farthest from the train bank; the
+  // farthest `rare_references` of these, whatever the threshold says of them.
   std::vector<std::pair<double, TrackMatrix>> farthest;
   for (const TrackMatrix& track : validation) {
     const Eigen::Index starts = track.rows() - o.horizon;
@@ -70,10 +69,12 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
     farthest.emplace_back(distance, track.middleRows(start, o.horizon + 1));
   }
   std::stable_sort(farthest.begin(), farthest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  for (std::size_t k = 0; k < farthest.size() && k < static_cast<std::size_t>(o.atypical_references); ++k) {
-    refs_.push_back(std::move(farthest[k].second));
-    is_drift_.push_back(true);
-  }
+  rare_refs_.clear();
+  for (std::size_t k = 0; k < farthest.size() && k < static_cast<std::size_t>(o.rare_references); ++k)
+    rare_refs_.push_back(std::move(farthest[k].second));
+  std::vector<TrackMatrix> rare_continuations;
+  for (const TrackMatrix& w : rare_refs_) rare_continuations.emplace_back(w.middleRows(1, o.horizon));
+  rare_real_implausible_ = rare_continuations.empty() ? 0.0 : suite_.plausibility().implausible_share(rare_continuations);
   std::vector<TrackMatrix> real_continuations;
   for (std::size_t i = 0; i < refs_.size(); ++i)
     if (is_drift_[i]) real_continuations.emplace_back(refs_[i].middleRows(1, o.horizon));
@@ -114,19 +115,34 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
       if (s.rows() != frames + 1 || s.cols() != kFrameDim) throw std::runtime_error("validation: a generated sequence has the wrong shape");
   }
 
+  std::vector<TrackMatrix> rare_long;
+  for (std::size_t i = 0; i < rare_refs_.size(); ++i) {
+    const auto samples = generate(rare_refs_[i].row(0), o.drift_frames, o.samples, o.seed * 1000003ULL + refs_.size() + i);
+    if (samples.size() != static_cast<std::size_t>(o.samples))
+      throw std::runtime_error("validation: the generator returned " + std::to_string(samples.size()) + " sequences instead of " +
+                               std::to_string(o.samples));
+    for (const TrackMatrix& s : samples) {
+      if (s.rows() != o.drift_frames + 1 || s.cols() != kFrameDim) throw std::runtime_error("validation: a generated sequence has the wrong shape");
+      rare_long.emplace_back(s.middleRows(1, o.drift_frames));
+    }
+  }
+
   ValidationScore v;
   // A snapshot that produces NaN or Inf is as bad as it gets; score it without touching the metrics.
+  bool finite = true;
   for (const auto& g : gen)
-    for (const TrackMatrix& s : g)
-      if (!s.allFinite()) {
-        v.max_block_implausible = 1.0;
-        v.kmd40.value = std::numeric_limits<double>::infinity();
-        v.rejected_because = "non-finite coordinates";
-        v.admitted = false;
-        v.selection_score = std::numeric_limits<double>::infinity();
-        v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        return v;
-      }
+    for (const TrackMatrix& s : g) finite = finite && s.allFinite();
+  for (const TrackMatrix& s : rare_long) finite = finite && s.allFinite();
+  if (!finite) {
+    v.max_block_implausible = 1.0;
+    v.rare_max_block_implausible = 1.0;
+    v.kmd40.value = std::numeric_limits<double>::infinity();
+    v.rejected_because = "non-finite coordinates";
+    v.admitted = false;
+    v.selection_score = std::numeric_limits<double>::infinity();
+    v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return v;
+  }
 
   std::vector<TrackMatrix> all_1_40, all_41_80, all_1_H, sample0_1_40, drift_long;
   std::vector<std::vector<TrackMatrix>> groups;
@@ -147,6 +163,10 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
 
   v.implausible_blocks = suite_.implausible_drift(drift_long, o.block, o.drift_frames);
   v.max_block_implausible = v.implausible_blocks.empty() ? 0.0 : *std::max_element(v.implausible_blocks.begin(), v.implausible_blocks.end());
+  if (!rare_long.empty()) {
+    const auto rare_blocks = suite_.implausible_drift(rare_long, o.block, o.drift_frames);
+    v.rare_max_block_implausible = *std::max_element(rare_blocks.begin(), rare_blocks.end());
+  }
 
   // KMD_40 at stride 10 on both sides: every sample and every real window count.
   const KmdScore k = suite_.kmd(validation_, all_1_H, kScoredFrames);
@@ -166,7 +186,7 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
 }
 
 std::string ValidationScorer::csv_header() {
-  return "selection_score,admitted,rejected_because,max_block_implausible,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
+  return "selection_score,admitted,rejected_because,max_block_implausible,rare_max_block_implausible,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
          "speed_ratio_80,static_share,diversity_80,implausible_blocks,seconds";
 }
 
@@ -176,7 +196,7 @@ std::string ValidationScorer::csv_row(const ValidationScore& s) {
   std::string why = s.rejected_because;
   std::replace(why.begin(), why.end(), ',', ';');
   return fmt("%.6g", s.selection_score) + "," + (s.admitted ? "1" : "0") + "," + why + "," + fmt("%.4f", s.max_block_implausible) +
-         "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
+         "," + fmt("%.4f", s.rare_max_block_implausible) + "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
          fmt("%.4f", s.speed_ratio_40) + "," + fmt("%.4f", s.speed_ratio_80) + "," + fmt("%.4f", s.static_share) + "," +
          fmt("%.4f", s.diversity_80) + "," + blocks + "," + fmt("%.3f", s.seconds);
 }

@@ -7,11 +7,9 @@
 // are validation windows of horizon + 1 frames cut at `stride` whose first frame is itself
 // plausible (a real frame beyond the threshold would make a perfect model look implausible),
 // `references` of them evenly spread; `drift_references` of those (evenly spread) are also
-// generated out to `drift_frames`. Then the rare faces: per validation track, the window whose
-// first frame lies farthest from the train bank, and the `atypical_references` farthest of those
-// are added, each also a drift reference (threshold or not: the implausibility bar is relative to
-// the real continuations of the drift references, theirs included). Everything is deterministic
-// given the options.
+// generated out to `drift_frames`. Apart from them, the rare faces: per validation track, the
+// window whose first frame lies farthest from the train bank, and the `rare_references` farthest
+// of those, generated out to `drift_frames` too. Everything is deterministic given the options.
 //
 // score(generate), per snapshot:
 //   implausible_blocks     implausible share of every `block`-frame block of generated frames
@@ -24,6 +22,13 @@
 //                          real frames 1..40 / 41..80 of the reference windows
 //   static_share           near-static share of generated frames 41..80 (all samples)
 //   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
+//   rare_max_block_implausible
+//                          the largest block's implausible share of the rare faces' generations:
+//                          whether G can leave a rare expression or head turn, as people do within
+//                          a second or two (real_implausible of their continuations is rare_real_implausible()).
+//                          Reported, not in the rule: from the few validation people, every
+//                          configuration measured holds such a face (docs/training.md), so a rule
+//                          on it would reject every snapshot and rank on nothing else.
 //
 // Selection rule (SelectionRule, documented in docs/metrics.md): a snapshot is *rejected* when
 // its face stops being a face (max block implausible share more than 0.10 above the share of the
@@ -61,7 +66,7 @@ struct ValidationOptions {
   int horizon = 80;          ///< frames generated per reference (>= 80: speed ratio and diversity at 80)
   int stride = 20;           ///< between candidate validation windows
   int drift_references = 8;  ///< of the references, also generated to drift_frames
-  int atypical_references = 3;  ///< rare-face references added (one per track at most), drift references too
+  int rare_references = 3;   ///< rare faces (one per track at most), scored apart from the references
   int drift_frames = 400;
   int block = 40;
   std::uint64_t seed = 1;
@@ -71,6 +76,7 @@ struct ValidationOptions {
 struct ValidationScore {
   std::vector<double> implausible_blocks;  ///< per block of the drift generations
   double max_block_implausible = 0;
+  double rare_max_block_implausible = 0;   ///< the same for the rare faces (0 without any)
   KernelDistance kmd40;                    ///< x SuiteConfig::kernel.scale
   double fmd40 = 0;
   double speed_ratio_40 = 0, speed_ratio_80 = 0;
@@ -106,6 +112,9 @@ class ValidationScorer {
 
   const MetricSuite& suite() const { return suite_; }
   const std::vector<TrackMatrix>& references() const { return refs_; }  ///< windows, row 0 = reference
+  const std::vector<TrackMatrix>& rare_references() const { return rare_refs_; }  ///< windows, row 0 = the rare face
+  /// Implausible share of the real frames 1..horizon of the rare faces' windows.
+  double rare_real_implausible() const { return rare_real_implausible_; }
   /// Implausible share of the real frames 1..horizon of the drift references' windows: the
   /// share the rule's implausibility bar is relative to.
   double real_implausible() const { return real_implausible_; }
@@ -115,9 +124,9 @@ class ValidationScorer {
   ValidationOptions options_;
   MetricSuite suite_;
   std::vector<TrackMatrix> validation_;
-  std::vector<TrackMatrix> refs_;
+  std::vector<TrackMatrix> refs_, rare_refs_;
   std::vector<bool> is_drift_;
-  double real_implausible_ = 0;
+  double real_implausible_ = 0, rare_real_implausible_ = 0;
 };
 
 }  // namespace suhmo::metrics

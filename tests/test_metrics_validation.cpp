@@ -81,7 +81,8 @@ GenerateFn random_walk(double speed) {
 TEST_CASE("validation scorer: real motion is admitted and beats static and random-walk generators", "[metrics][validation]") {
   if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();
-  CHECK(f.scorer.references().size() == 24 + 3);  // evenly spread, then the rare faces
+  CHECK(f.scorer.references().size() == 24);
+  CHECK(f.scorer.rare_references().size() == 3);
   const ValidationScore good = f.scorer.score(real_motion(f.validation));
   const ValidationScore bad_still = f.scorer.score(still());
   const ValidationScore bad_walk = f.scorer.score(random_walk(mean_speed(f.validation)));
@@ -113,7 +114,7 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
   CHECK(ValidationScorer::csv_row(good).find(',') != std::string::npos);
 }
 
-TEST_CASE("validation scorer: the rarest face of each track joins the drift references", "[metrics][validation]") {
+TEST_CASE("validation scorer: the rarest face of each track is scored apart", "[metrics][validation]") {
   if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();
   const ValidationOptions& o = f.scorer.options();
@@ -128,26 +129,37 @@ TEST_CASE("validation scorer: the rarest face of each track joins the drift refe
   }
   REQUIRE(farthest.size() >= 4);
   std::sort(farthest.begin(), farthest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  const auto& refs = f.scorer.references();
-  REQUIRE(refs.size() == 27);
+  const auto& rare = f.scorer.rare_references();
+  REQUIRE(rare.size() == 3);
   for (std::size_t k = 0; k < 3; ++k) {
-    CHECK(refs[24 + k].row(0) == farthest[k].second);
-    CHECK(refs[24 + k].rows() == o.horizon + 1);
+    CHECK(rare[k].row(0) == farthest[k].second);
+    CHECK(rare[k].rows() == o.horizon + 1);
   }
   CHECK(farthest[0].first > plausibility.threshold());  // a face the yardstick calls rare
+  // People leave a rare face: their own continuations are mostly plausible.
+  CHECK(f.scorer.rare_real_implausible() < 0.5);
 
-  // Without them the references are the evenly spread ones alone, and a generator that holds
-  // every reference still makes no implausible block: the rare faces are what it fails on.
+  // A generator that holds every reference still: the evenly spread references start plausible,
+  // so their blocks are clean; the rare faces' are not, and the rule does not look at them.
+  const ValidationScore held = f.scorer.score(still());
+  INFO(ValidationScorer::csv_row(held));
+  CHECK(held.max_block_implausible == 0.0);
+  CHECK(held.rare_max_block_implausible >= 1.0 / 3.0);
+  ValidationScore unseen = held;
+  unseen.rare_max_block_implausible = 0.0;
+  f.scorer.apply_rule(unseen);
+  CHECK(unseen.selection_score == held.selection_score);
+  CHECK(unseen.rejected_because == held.rejected_because);
+
+  // Real motion from the rare faces leaves them as the people did.
+  const ValidationScore real = f.scorer.score(real_motion(f.validation));
+  CHECK(real.rare_max_block_implausible < held.rare_max_block_implausible);
+
   ValidationOptions none = o;
-  none.atypical_references = 0;
+  none.rare_references = 0;
   const ValidationScorer typical(f.train, f.validation, none);
-  REQUIRE(typical.references().size() == 24);
-  for (std::size_t i = 0; i < 24; ++i) CHECK(typical.references()[i] == refs[i]);
-  const ValidationScore held_typical = typical.score(still()), held_all = f.scorer.score(still());
-  INFO("typical only: " << ValidationScorer::csv_row(held_typical) << "\nwith rare faces: " << ValidationScorer::csv_row(held_all));
-  CHECK(held_typical.max_block_implausible == 0.0);
-  CHECK(held_all.max_block_implausible > 0.0);
-  CHECK(f.scorer.real_implausible() > typical.real_implausible());
+  CHECK(typical.rare_references().empty());
+  CHECK(typical.score(still()).rare_max_block_implausible == 0.0);
 }
 
 TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {
@@ -188,6 +200,6 @@ TEST_CASE("validation scorer: bad options and too little validation data", "[met
   CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
   CHECK_THROWS_AS(ValidationScorer(tiny, {}, {}), std::invalid_argument);
   o = {};
-  o.atypical_references = -1;
+  o.rare_references = -1;
   CHECK_THROWS_AS(ValidationScorer(tiny, tiny, o), std::invalid_argument);
 }
