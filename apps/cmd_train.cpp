@@ -125,16 +125,16 @@ struct BaselineReset {
 };
 const std::vector<BaselineReset> kBaselineResets{
     {"delta", "1",
-     {"velocity_modes", "mean_reversion", "output_space", "expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room"}},
+     {"velocity_modes", "mean_reversion", "output_space", "expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room"}},
     {"output_space", "pose_expression", {"velocity_modes"}},  // it replaces the velocity
     // the paper's output: velocity modes instead
-    {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room"}},
+    {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room"}},
     {"adversarial", "0", {"lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim"}},
     // The variational baselines: none of SUHMo's generator or GAN training options apply.
     {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
-                          "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
+                          "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
     {"variant", "hitdvae", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
-                            "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
+                            "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},
 };
 
 /// Sets `key` in whichever configuration has it; false when neither does.

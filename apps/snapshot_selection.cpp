@@ -48,7 +48,7 @@ SnapshotScorer make_snapshot_scorer(const RunData& data) {
     metrics::SnapshotScore s;
     s.metrics = {{"admitted", v.admitted ? 1.0 : 0.0},
                  {"max_block_implausible", v.max_block_implausible},
-                 {"rare_max_block_implausible", v.rare_max_block_implausible},
+                 {"rare_implausible", v.rare_implausible},
                  {"KMD_40", v.kmd40.value},
                  {"KMD_40_se", v.kmd40.se},
                  {"FMD_40", v.fmd40},

@@ -135,7 +135,7 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
   for (const TrackMatrix& s : rare_long) finite = finite && s.allFinite();
   if (!finite) {
     v.max_block_implausible = 1.0;
-    v.rare_max_block_implausible = 1.0;
+    v.rare_implausible = 1.0;
     v.kmd40.value = std::numeric_limits<double>::infinity();
     v.rejected_because = "non-finite coordinates";
     v.admitted = false;
@@ -163,10 +163,10 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
 
   v.implausible_blocks = suite_.implausible_drift(drift_long, o.block, o.drift_frames);
   v.max_block_implausible = v.implausible_blocks.empty() ? 0.0 : *std::max_element(v.implausible_blocks.begin(), v.implausible_blocks.end());
-  if (!rare_long.empty()) {
-    const auto rare_blocks = suite_.implausible_drift(rare_long, o.block, o.drift_frames);
-    v.rare_max_block_implausible = *std::max_element(rare_blocks.begin(), rare_blocks.end());
-  }
+  // The whole 400 frames, not the worst block: leaving a rare face takes people part of the first
+  // block too (their own continuations are implausible in some of its frames), so what tells a
+  // generator that leaves it from one that holds it is the rest.
+  if (!rare_long.empty()) v.rare_implausible = suite_.plausibility().implausible_share(rare_long);
 
   // KMD_40 at stride 10 on both sides: every sample and every real window count.
   const KmdScore k = suite_.kmd(validation_, all_1_H, kScoredFrames);
@@ -186,7 +186,7 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
 }
 
 std::string ValidationScorer::csv_header() {
-  return "selection_score,admitted,rejected_because,max_block_implausible,rare_max_block_implausible,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
+  return "selection_score,admitted,rejected_because,max_block_implausible,rare_implausible,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
          "speed_ratio_80,static_share,diversity_80,implausible_blocks,seconds";
 }
 
@@ -196,7 +196,7 @@ std::string ValidationScorer::csv_row(const ValidationScore& s) {
   std::string why = s.rejected_because;
   std::replace(why.begin(), why.end(), ',', ';');
   return fmt("%.6g", s.selection_score) + "," + (s.admitted ? "1" : "0") + "," + why + "," + fmt("%.4f", s.max_block_implausible) +
-         "," + fmt("%.4f", s.rare_max_block_implausible) + "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
+         "," + fmt("%.4f", s.rare_implausible) + "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
          fmt("%.4f", s.speed_ratio_40) + "," + fmt("%.4f", s.speed_ratio_80) + "," + fmt("%.4f", s.static_share) + "," +
          fmt("%.4f", s.diversity_80) + "," + blocks + "," + fmt("%.3f", s.seconds);
 }

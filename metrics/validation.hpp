@@ -22,10 +22,9 @@
 //                          real frames 1..40 / 41..80 of the reference windows
 //   static_share           near-static share of generated frames 41..80 (all samples)
 //   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
-//   rare_max_block_implausible
-//                          the largest block's implausible share of the rare faces' generations:
-//                          whether G can leave a rare expression or head turn, as people do within
-//                          a second or two (real_implausible of their continuations is rare_real_implausible()).
+//   rare_implausible       implausible share of the rare faces' generations, frames 1..drift_frames:
+//                          whether G leaves a rare expression or head turn, as people do within a
+//                          second or two (their own frames 1..horizon: rare_real_implausible()).
 //                          Reported, not in the rule: from the few validation people, every
 //                          configuration measured holds such a face (docs/training.md), so a rule
 //                          on it would reject every snapshot and rank on nothing else.
@@ -76,7 +75,7 @@ struct ValidationOptions {
 struct ValidationScore {
   std::vector<double> implausible_blocks;  ///< per block of the drift generations
   double max_block_implausible = 0;
-  double rare_max_block_implausible = 0;   ///< the same for the rare faces (0 without any)
+  double rare_implausible = 0;             ///< of the rare faces' generations (0 without any)
   KernelDistance kmd40;                    ///< x SuiteConfig::kernel.scale
   double fmd40 = 0;
   double speed_ratio_40 = 0, speed_ratio_80 = 0;

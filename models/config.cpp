@@ -82,6 +82,8 @@ const std::vector<SettingRule<ModelConfig>>& model_rules() {
        [](const ModelConfig& c) { return c.expression_range == 0 || !c.expected_shape_reversion; }},
       {"reversion_room", "needs expected_shape_reversion, bounded_state and expression_bound > 0 (it widens the bounded state's room towards the target)",
        [](const ModelConfig& c) { return !c.reversion_room || (c.expected_shape_reversion && c.bounded_state && c.expression_bound > 0); }},
+      {"return_room", "needs reversion_room (it widens that room further, towards the train mean shape)",
+       [](const ModelConfig& c) { return !c.return_room || c.reversion_room; }},
       {"expected_shape_reversion", "needs output_space pose_expression and mean_reversion > 0 (it moves the reversion's target)",
        [](const ModelConfig& c) {
          return !c.expected_shape_reversion || (c.output_space == OutputSpace::PoseExpression && c.mean_reversion > 0);

@@ -105,6 +105,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   if (version < 12 && kind == ConfigKind::Train) kv.emplace("lambda_spread", "0");
   // Texts before version 13 clamp the expected shape's target to the symmetric bound.
   if (version < 13 && kind == ConfigKind::Model) kv.emplace("reversion_room", "0");
+  // Texts before version 14 have no room towards the mean shape.
+  if (version < 14 && kind == ConfigKind::Model) kv.emplace("return_room", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

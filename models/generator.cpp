@@ -210,6 +210,7 @@ void Generator::add_constants(ad::ParamStore& store, const ModelConfig& c) {
     expression_bound_ = static_cast<Real>(c.expression_bound);
     bounded_state_ = c.bounded_state;
     reversion_room_ = c.reversion_room;
+    return_room_ = c.return_room;
   }
   noise_dim_ = c.noise_dim;
 }
@@ -312,8 +313,10 @@ void Generator::begin_output(const ModelConfig& c, Var x0) {
       for (Index k = 0; k < K; ++k) {
         double moved = -share[k] * coefficients[k];
         if (reversion_room_) {
-          room_high_(b, k) = Real(bound + std::max(moved, 0.0));
-          room_low_(b, k) = Real(bound + std::max(-moved, 0.0));
+          // The target lies between the reference and the mean shape, so either room holds it.
+          const double widened = return_room_ ? -coefficients[k] : moved;
+          room_high_(b, k) = Real(bound + std::max(widened, 0.0));
+          room_low_(b, k) = Real(bound + std::max(-widened, 0.0));
         } else {
           if (bound > 0) moved = std::clamp(moved, -0.9 * bound, 0.9 * bound);
           if (bound > 0 && !bounded_state_) moved = unbound(moved, bound);

@@ -110,6 +110,7 @@ class Generator {
   // decrease, set by begin_output() (they depend on the references only).
   Mat room_high_, room_low_;
   bool reversion_room_ = false;  // ModelConfig::reversion_room
+  bool return_room_ = false;     // ModelConfig::return_room
   bool sided_room() const { return expression_range_.defined() || reversion_room_; }
   Index noise_dim_ = 0;  // ModelConfig::noise_dim
   nn::Rng noise_{1};

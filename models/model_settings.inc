@@ -124,6 +124,17 @@ SUHMO_SETTING(bool, reversion_room, false, unbounded(), Fixed,
               "pose_expression with expected_shape_reversion and the bounded state: on the side of each coefficient's "
               "reversion target the room is the target's distance plus the bound, so a face in a rare expression can "
               "return to its person's expected shape (false: the target is clamped to 0.9 of the bound; not in the paper)")
+// A face in a rare expression or head turn sits several within-track deviations from its person's
+// usual face (on the bundled validation split, `nice` frame 79: 3-6 in six of the eight
+// directions), and people leave it within a second; the expected shape's target moves only a
+// share of the way (1 / (1 + identity spread^2), 0.1-0.5 here), so even the reversion room keeps
+// the face within about two deviations of the rare one. With this, the room on the side of the
+// train mean shape is the reference's whole distance to it plus the bound, the other side keeps
+// the bound.
+SUHMO_SETTING(bool, return_room, false, unbounded(), Fixed,
+              "pose_expression with reversion_room: on the side of each coefficient towards the train mean shape the room "
+              "is the reference's whole distance to it plus the bound, so a face can leave a rare expression or head turn as "
+              "far as people do (false: the target's distance plus the bound; not in the paper)")
 SUHMO_SETTING(double, velocity_scale, 0, closed_open(0, 1e6), Fixed,
               "D sees velocity_scale * v (0 = from the data, so v has the positions' spread; 1 = the authors' unscaled features)")
 SUHMO_SETTING(double, acceleration_scale, 0, closed_open(0, 1e6), Fixed,

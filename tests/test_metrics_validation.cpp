@@ -144,22 +144,22 @@ TEST_CASE("validation scorer: the rarest face of each track is scored apart", "[
   const ValidationScore held = f.scorer.score(still());
   INFO(ValidationScorer::csv_row(held));
   CHECK(held.max_block_implausible == 0.0);
-  CHECK(held.rare_max_block_implausible >= 1.0 / 3.0);
+  CHECK(held.rare_implausible >= 1.0 / 3.0);
   ValidationScore unseen = held;
-  unseen.rare_max_block_implausible = 0.0;
+  unseen.rare_implausible = 0.0;
   f.scorer.apply_rule(unseen);
   CHECK(unseen.selection_score == held.selection_score);
   CHECK(unseen.rejected_because == held.rejected_because);
 
   // Real motion from the rare faces leaves them as the people did.
   const ValidationScore real = f.scorer.score(real_motion(f.validation));
-  CHECK(real.rare_max_block_implausible < held.rare_max_block_implausible);
+  CHECK(real.rare_implausible < held.rare_implausible);
 
   ValidationOptions none = o;
   none.rare_references = 0;
   const ValidationScorer typical(f.train, f.validation, none);
   CHECK(typical.rare_references().empty());
-  CHECK(typical.score(still()).rare_max_block_implausible == 0.0);
+  CHECK(typical.score(still()).rare_implausible == 0.0);
 }
 
 TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {

@@ -118,18 +118,21 @@ TEST_CASE("pose + expression generators pass the gradient check", "[gradcheck][m
     // Bounded coefficients; unbounded with mean reversion and anchor; bounded with scaled steps;
     // bounded with reversion to the expected shape; a bounded state with mean reversion; a
     // bounded state within the data's coefficient range; a bounded state with the room to reach
-    // the expected shape (a bound narrow enough that some targets lie beyond it).
-    for (int wiring = 0; wiring < 7; ++wiring) {
+    // the expected shape (a bound narrow enough that some targets lie beyond it), and that room
+    // widened to the mean shape.
+    for (int wiring = 0; wiring < 8; ++wiring) {
       ModelConfig c = tiny_pose_expression(variant);
-      c.expression_bound = wiring == 1 ? 0.0 : wiring == 6 ? 0.05 : 3.0;
-      c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 || wiring == 6 ? 0.2 : 0.0;
+      const bool room = wiring == 6 || wiring == 7;
+      c.expression_bound = wiring == 1 ? 0.0 : room ? 0.05 : 3.0;
+      c.mean_reversion = wiring == 1 ? 0.1 : wiring == 3 || room ? 0.2 : 0.0;
       c.anchor_input = wiring == 1;
       c.scaled_steps = wiring == 2;
-      c.expected_shape_reversion = wiring == 3 || wiring == 6;
-      c.bounded_state = wiring == 4 || wiring == 5 || wiring == 6;
+      c.expected_shape_reversion = wiring == 3 || room;
+      c.bounded_state = wiring == 4 || wiring == 5 || room;
       if (wiring == 4) c.mean_reversion = 0.1;
       c.expression_range = wiring == 5 ? 0.1 : 0.0;
-      c.reversion_room = wiring == 6;
+      c.reversion_room = room;
+      c.return_room = wiring == 7;
       nn::Rng rng(3);
       auto g = models::make_generator(c, rng);
       Mat spread(1, 2);
@@ -255,47 +258,63 @@ TEST_CASE("reversion room: a still G reaches an expected shape that lies beyond 
   const Eigen::RowVectorXd share = models::expression_share(m);
   const Eigen::RowVectorXd reference = tracks[3].frames.row(0);
   const double bound = 0.05, reversion = 0.1;
+  enum Room { kClamped, kToTarget, kToMean };
   // The last frame's coefficients (against the reference's own shape) after 300 frames of a G
-  // whose head steps by nothing, with or without the room.
-  auto settle = [&](bool room, Eigen::RowVectorXd& target) {
+  // whose head steps by nothing; `coefficients` gets the reference's against the mean shape.
+  Eigen::RowVectorXd coefficients;
+  auto settle = [&](Room room) {
     ModelConfig config = tiny_pose_expression(models::Variant::Rnn);
     config.expression_bound = bound;
     config.mean_reversion = reversion;
     config.bounded_state = true;
     config.expected_shape_reversion = true;
-    config.reversion_room = room;
+    config.reversion_room = room != kClamped;
+    config.return_room = room == kToMean;
     models::Trainer trainer(config, suhmo::testing::tiny_training_config(), tracks);
     ad::ParamStore& store = trainer.generator().params();
     constant_step_head(store);  // its bias is zero too: G steps by nothing
     const Mat mean = store.find("mean_shape").value();
     const Eigen::MatrixXd basis = store.find("expression_basis").value().cast<double>();
     const Eigen::RowVectorXd own = models::shape_in_pose_frame(reference, models::pose_of(reference, mean.cast<double>()));
-    target = -share.cwiseProduct(models::expression_coefficients(own - mean.cast<double>(), basis));
+    coefficients = models::expression_coefficients(own - mean.cast<double>(), basis);
     models::AnimatorOptions o;
     o.samples = 2;
     const TrackMatrix last = models::animate(trainer.generator(), reference, 300, o)[0].bottomRows(1);
     tape().clear();
     return Eigen::RowVectorXd(models::fit_pose_expression(last, own, basis).coefficients.transpose());
   };
-  Eigen::RowVectorXd target;
-  const Eigen::RowVectorXd clamped = settle(false, target), reached = settle(true, target);
-  INFO("target " << target << "; settled without the room " << clamped << ", with it " << reached);
+  const Eigen::RowVectorXd clamped = settle(kClamped), reached = settle(kToTarget), to_mean = settle(kToMean);
+  const Eigen::RowVectorXd target = -share.cwiseProduct(coefficients);
+  INFO("target " << target << "; settled without the room " << clamped << ", with it " << reached << ", with the room to the mean "
+                 << to_mean);
   REQUIRE(target.cwiseAbs().maxCoeff() > 2 * bound);  // the case the room is for
-  for (Eigen::Index k = 0; k < target.size(); ++k) {
-    // The bounded state's fixed point q = a tanh(((1 - K) q + K t) / a), a the room on t's side:
-    // the bound plus |t| with the room, the bound without (where t is clamped to 0.9 of it).
-    const double t = target[k], a = bound + std::abs(t);
+  // The bounded state's fixed point q = a tanh(((1 - K) q + K t) / a), a the room on t's side.
+  auto fixed_point = [&](double t, double a) {
     double q = 0;
     for (int i = 0; i < 2000; ++i) q = a * std::tanh(((1 - reversion) * q + reversion * t) / a);
-    CHECK(std::abs(reached[k] - q) < 1e-3 * a);
+    return q;
+  };
+  for (Eigen::Index k = 0; k < target.size(); ++k) {
+    // The room: the bound plus |t| towards the target, or plus the whole distance |c| to the
+    // mean shape with the room to the mean; the bound without (where t is clamped to 0.9 of it).
+    const double t = target[k], a = bound + std::abs(t), a_mean = bound + std::abs(coefficients[k]);
+    CHECK(std::abs(reached[k] - fixed_point(t, a)) < 1e-3 * a);
+    CHECK(std::abs(to_mean[k] - fixed_point(t, a_mean)) < 1e-3 * a_mean);
     CHECK(std::abs(clamped[k]) < bound);
     if (std::abs(t) > 2 * bound) CHECK(std::abs(reached[k]) > 2 * bound);  // past where the clamp stops
   }
+  // Where the share is small, the room to the mean is much wider, and the face settles closer to its target.
+  Eigen::Index widest = 0;
+  target.cwiseAbs().maxCoeff(&widest);
+  CHECK(std::abs(to_mean[widest] - target[widest]) < std::abs(reached[widest] - target[widest]));
   ModelConfig unbounded_state = tiny_pose_expression(models::Variant::Rnn);
   unbounded_state.mean_reversion = reversion;
   unbounded_state.expected_shape_reversion = true;
   unbounded_state.reversion_room = true;
   CHECK_THROWS_WITH(unbounded_state.validate(), Catch::Contains("reversion_room"));
+  ModelConfig no_room = tiny_pose_expression(models::Variant::Rnn);
+  no_room.return_room = true;
+  CHECK_THROWS_WITH(no_room.validate(), Catch::Contains("return_room"));
 }
 
 TEST_CASE("bounded state: a face G pushed to the bound comes back as soon as G steps back", "[models][shape]") {
