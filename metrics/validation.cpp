@@ -104,28 +104,21 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
   const auto t0 = std::chrono::steady_clock::now();
   const ValidationOptions& o = options_;
   const int H = o.horizon;
-  std::vector<std::vector<TrackMatrix>> gen(refs_.size());
-  for (std::size_t i = 0; i < refs_.size(); ++i) {
-    const int frames = is_drift_[i] ? std::max(H, o.drift_frames) : H;
-    gen[i] = generate(refs_[i].row(0), frames, o.samples, o.seed * 1000003ULL + i);
-    if (gen[i].size() != static_cast<std::size_t>(o.samples))
-      throw std::runtime_error("validation: the generator returned " + std::to_string(gen[i].size()) + " sequences instead of " +
-                               std::to_string(o.samples));
-    for (const TrackMatrix& s : gen[i])
-      if (s.rows() != frames + 1 || s.cols() != kFrameDim) throw std::runtime_error("validation: a generated sequence has the wrong shape");
-  }
-
-  std::vector<TrackMatrix> rare_long;
-  for (std::size_t i = 0; i < rare_refs_.size(); ++i) {
-    const auto samples = generate(rare_refs_[i].row(0), o.drift_frames, o.samples, o.seed * 1000003ULL + refs_.size() + i);
+  // Reference i's samples, checked; i numbers the rare faces after the others (its seed).
+  auto generate_checked = [&](const TrackMatrix& window, int frames, std::size_t i) {
+    std::vector<TrackMatrix> samples = generate(window.row(0), frames, o.samples, o.seed * 1000003ULL + i);
     if (samples.size() != static_cast<std::size_t>(o.samples))
       throw std::runtime_error("validation: the generator returned " + std::to_string(samples.size()) + " sequences instead of " +
                                std::to_string(o.samples));
-    for (const TrackMatrix& s : samples) {
-      if (s.rows() != o.drift_frames + 1 || s.cols() != kFrameDim) throw std::runtime_error("validation: a generated sequence has the wrong shape");
-      rare_long.emplace_back(s.middleRows(1, o.drift_frames));
-    }
-  }
+    for (const TrackMatrix& s : samples)
+      if (s.rows() != frames + 1 || s.cols() != kFrameDim) throw std::runtime_error("validation: a generated sequence has the wrong shape");
+    return samples;
+  };
+  std::vector<std::vector<TrackMatrix>> gen(refs_.size());
+  for (std::size_t i = 0; i < refs_.size(); ++i) gen[i] = generate_checked(refs_[i], is_drift_[i] ? std::max(H, o.drift_frames) : H, i);
+  std::vector<TrackMatrix> rare_long;
+  for (std::size_t i = 0; i < rare_refs_.size(); ++i)
+    for (const TrackMatrix& s : generate_checked(rare_refs_[i], o.drift_frames, refs_.size() + i)) rare_long.emplace_back(s.middleRows(1, o.drift_frames));
 
   ValidationScore v;
   // A snapshot that produces NaN or Inf is as bad as it gets; score it without touching the metrics.
