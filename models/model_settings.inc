@@ -118,8 +118,9 @@ SUHMO_SETTING(bool, expected_shape_reversion, false, unbounded(), Fixed,
 // keeps most of the expression for the whole generation, which real continuations do not (they
 // return within a second or two). With this, the room on the target's side grows by the target's
 // distance, so the target lies a whole bound inside it and the face can return and move about it.
-// Measured: on the test split a laugh closes and opens again; the validation split holds no face in
-// a rare expression and scores it no better (docs/training.md), so it is off in every preset.
+// Measured: on the test split a laugh closes and opens again; on the validation split it scores no
+// better, and its rare face (a head turn) is held with it as without (docs/training.md), so it is
+// off in every preset.
 SUHMO_SETTING(bool, reversion_room, false, unbounded(), Fixed,
               "pose_expression with expected_shape_reversion and the bounded state: on the side of each coefficient's "
               "reversion target the room is the target's distance plus the bound, so a face in a rare expression can "
@@ -130,7 +131,8 @@ SUHMO_SETTING(bool, reversion_room, false, unbounded(), Fixed,
 // share of the way (1 / (1 + identity spread^2), 0.1-0.5 here), so even the reversion room keeps
 // the face within about two deviations of the rare one. With this, the room on the side of the
 // train mean shape is the reference's whole distance to it plus the bound, the other side keeps
-// the bound.
+// the bound. Measured: the validation split's rare face is left in a few per cent of its frames
+// only, short of the bar set for it, so it is off in every preset (docs/training.md).
 SUHMO_SETTING(bool, return_room, false, unbounded(), Fixed,
               "pose_expression with reversion_room: on the side of each coefficient towards the train mean shape the room "
               "is the reference's whole distance to it plus the bound, so a face can leave a rare expression or head turn as "
