@@ -91,8 +91,16 @@ int run_select(int argc, char** argv) {
               data::join_identities(data.validation_identities).c_str(), data.validation.size(), data.dir.c_str());
   const SnapshotScorer scorer = make_snapshot_scorer(data);
 
-  // The rows go to a scratch file in the run first, so a kill leaves the run as it was.
+  // The rows go to a scratch file in the run first, so a kill leaves the run as it was; it is gone
+  // when this returns or throws (once renamed into place there is nothing left to remove).
   const std::string scratch = run + "/validation.csv.select";
+  struct RemovedOnExit {
+    std::string path;
+    ~RemovedOnExit() {
+      std::error_code ignored;
+      fs::remove(path, ignored);
+    }
+  } const scratch_guard{scratch};
   std::error_code ec;
   fs::remove(scratch, ec);
   std::optional<std::int64_t> chosen;
@@ -113,10 +121,8 @@ int run_select(int argc, char** argv) {
       if (best) chosen = it;
     }
   }
-  if (!chosen) {
-    fs::remove(scratch, ec);
+  if (!chosen)
     throw std::runtime_error("no snapshot of " + run + " could be scored (every score is non-finite)");
-  }
   std::printf("chosen: snapshot %lld (%s)\n", static_cast<long long>(*chosen), checkpoint_path(snapshot_path(run, *chosen)).c_str());
   const std::string before = checkpoint_path(best_path(run));
   if (fs::exists(before)) {
@@ -137,8 +143,6 @@ int run_select(int argc, char** argv) {
     if (ec) throw std::runtime_error("cannot create " + best_path(run) + ": " + ec.message());
     io::write_file_atomic(before, io::read_file(checkpoint_path(snapshot_path(run, *chosen))));
     std::printf("applied: %s and %s\n", current.c_str(), before.c_str());
-  } else {
-    fs::remove(scratch, ec);
   }
   return 0;
 }
