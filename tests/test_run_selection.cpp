@@ -303,4 +303,6 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   expect_error({"select", "--model", plain.string()}, 1, {"has no snapshots", "--keep-every"});
   fs::create_directories(dir / "empty");
   expect_error({"select", "--model", (dir / "empty").string()}, 1, {"has no checkpoint.bin"});
+  CHECK(fs::is_empty(dir / "empty"));
+  CHECK_FALSE(fs::exists(plain / "validation.csv.select"));
 }
