@@ -17,7 +17,6 @@
 #include "data/npy.hpp"
 #include "metrics/evaluation.hpp"
 #include "models/animator.hpp"
-#include "nn/checkpoint.hpp"
 
 namespace suhmo::cli {
 namespace {
@@ -189,9 +188,7 @@ int run_eval(int argc, char** argv) {
     chosen = resolve_checkpoint(source.path, a.count("checkpoint") ? a["checkpoint"].as<std::string>() : "");
     g = models::load_generator(chosen.file);
     source.model_config = g.config.to_text();
-    nn::Checkpoint c = nn::load_checkpoint(chosen.file);
-    auto it = c.extra.find("iteration");
-    if (it != c.extra.end()) source.iteration = std::atoll(it->second.c_str());
+    source.iteration = checkpoint_iteration(chosen.file);
   }
 
   const auto t0 = std::chrono::steady_clock::now();

@@ -125,11 +125,8 @@ int run_select(int argc, char** argv) {
     throw std::runtime_error("no snapshot of " + run + " could be scored (every score is non-finite)");
   std::printf("chosen: snapshot %lld (%s)\n", static_cast<long long>(*chosen), checkpoint_path(snapshot_path(run, *chosen)).c_str());
   const std::string before = checkpoint_path(best_path(run));
-  if (fs::exists(before)) {
-    const auto c = nn::load_checkpoint(before).extra;
-    const auto it = c.find("iteration");
-    if (it != c.end()) std::printf("the run's selection so far: snapshot %s\n", it->second.c_str());
-  }
+  if (const std::int64_t so_far = fs::exists(before) ? checkpoint_iteration(before) : -1; so_far >= 0)
+    std::printf("the run's selection so far: snapshot %lld\n", static_cast<long long>(so_far));
   if (!csv.empty()) {
     io::write_file_atomic(csv, io::read_file(scratch));
     std::printf("wrote %s\n", csv.c_str());

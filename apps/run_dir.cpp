@@ -194,4 +194,10 @@ cxxopts::ParseResult parse_strict(cxxopts::Options& options, int argc, char** ar
   return result;
 }
 
+std::int64_t checkpoint_iteration(const std::string& file) {
+  const nn::Checkpoint c = nn::load_checkpoint(file);
+  const auto it = c.extra.find("iteration");
+  return it == c.extra.end() ? -1 : std::atoll(it->second.c_str());
+}
+
 }  // namespace suhmo::cli

@@ -66,6 +66,8 @@ struct ResolvedCheckpoint {
   std::string description;  ///< e.g. "best (snapshot 00003000, selected on validation)"
 };
 ResolvedCheckpoint resolve_checkpoint(const std::string& model, const std::string& which);
+/// The training iteration a checkpoint file records, -1 when it records none.
+std::int64_t checkpoint_iteration(const std::string& file);
 /// Help text of the --checkpoint flag, the same for every command.
 inline constexpr const char* kCheckpointHelp =
     "which checkpoint of the run: last, best (the snapshot selected on the validation split) or an iteration "

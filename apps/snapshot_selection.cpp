@@ -25,12 +25,6 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
   return out;
 }
 
-std::int64_t checkpoint_iteration(const std::string& file) {
-  const nn::Checkpoint c = nn::load_checkpoint(file);
-  const auto it = c.extra.find("iteration");
-  return it == c.extra.end() ? -1 : std::atoll(it->second.c_str());
-}
-
 }  // namespace
 
 SnapshotScorer make_snapshot_scorer(const RunData& data) {
