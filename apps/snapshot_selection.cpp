@@ -27,10 +27,10 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
 
 }  // namespace
 
-SnapshotScorer make_snapshot_scorer(const RunData& data) {
+SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::ValidationOptions& options) {
   // Fitted once: the suite on the training tracks, plausibility calibrated and references cut on
   // the validation tracks. Generation seeds come from the scorer's options, never from the trainer.
-  auto scorer = std::make_shared<const metrics::ValidationScorer>(frames_of(data.train), frames_of(data.validation));
+  auto scorer = std::make_shared<const metrics::ValidationScorer>(frames_of(data.train), frames_of(data.validation), options);
   return [scorer](models::Generator& g) {
     const metrics::GenerateFn generate = [&g](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t seed) {
       models::AnimatorOptions ao;

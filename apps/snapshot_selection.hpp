@@ -10,6 +10,7 @@
 
 #include "apps/run_data.hpp"
 #include "metrics/selection.hpp"
+#include "metrics/validation.hpp"
 #include "models/trainer.hpp"
 
 namespace suhmo::cli {
@@ -17,8 +18,10 @@ namespace suhmo::cli {
 /// Scores one generator on the validation split. Must not touch training's random state.
 using SnapshotScorer = std::function<metrics::SnapshotScore(models::Generator&)>;
 
-/// The scorer of a run: fitted once on its training and validation tracks.
-SnapshotScorer make_snapshot_scorer(const RunData& data);
+/// The scorer of a run: fitted once on its training and validation tracks. Training uses the
+/// default options; `suhmo select` may score with other generation seeds or more samples, to
+/// measure how much of a choice is the scorer's own sampling noise.
+SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::ValidationOptions& options = {});
 
 class SnapshotSelection {
  public:

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <algorithm>
 #include <cstdlib>
+#include <sstream>
 
 #include "test_reliability_util.hpp"
 
@@ -16,6 +17,21 @@ using namespace reliability;
 namespace {
 
 bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::istringstream in(text);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+/// Field `column` of a CSV line ("" past its end).
+std::string field(const std::string& line, std::size_t column) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  return column < f.size() ? f[column] : std::string();
+}
 
 /// --help text with its line wrapping undone.
 std::string unwrapped(const std::string& help) {
@@ -176,9 +192,7 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   const fs::path& run = selected_run();
   const std::string csv = slurp(run / "validation.csv");
   INFO(csv);
-  std::istringstream in(csv);
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  const std::vector<std::string> lines = lines_of(csv);
   REQUIRE(lines.size() == 3);  // header + snapshots 2 and 4
   CHECK(lines[0].rfind("iteration,", 0) == 0);
   CHECK(contains(lines[0], ",selection,best"));
@@ -186,12 +200,6 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   CHECK(lines[2].rfind("4,", 0) == 0);
   CHECK(fs::exists(run / "best" / "checkpoint.bin"));
   // The row of snapshot 4 says whether it replaced snapshot 2.
-  const auto field = [](const std::string& line, std::size_t column) {
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    return column < f.size() ? f[column] : std::string();
-  };
   std::size_t best_column = 0;
   for (std::size_t c = 0; field(lines[0], c) != ""; ++c)
     if (field(lines[0], c) == "best") best_column = c;
@@ -207,9 +215,7 @@ TEST_CASE("selection: snapshots are scored into validation.csv and the best is R
   CHECK((best_iteration == "00000004" ? score_4 < score_2 : score_2 <= score_4));
 
   // D's scores on real training and validation windows, one row per snapshot, all finite.
-  std::istringstream d_log(slurp(run / "discriminator.csv"));
-  std::vector<std::string> d_lines;
-  for (std::string line; std::getline(d_log, line);) d_lines.push_back(line);
+  const std::vector<std::string> d_lines = lines_of(slurp(run / "discriminator.csv"));
   REQUIRE(d_lines.size() == 3);
   CHECK(d_lines[0] == "iteration,frame_train,frame_validation,marginal_train,marginal_validation,joint_train,joint_validation");
   CHECK(d_lines[1].rfind("2,", 0) == 0);
@@ -292,6 +298,23 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   exec_ok({"select", "--model", run.string(), "--apply"});
   CHECK(slurp(run / "validation.csv") == rows);
   CHECK(slurp(run / "validation.csv.previous") == "iteration,selection,best\n2,1,1\n");
+  CHECK(slurp(run / "best" / "checkpoint.bin") == best);
+
+  // Another scorer seed, more samples: the scorer's own noise, in rows of the same columns and
+  // snapshots. Such rows are not training's, so --apply refuses them and the run stays as it was.
+  const Result other = exec_ok({"select", "--model", run.string(), "--scorer-seed", "2", "--samples", "6", "--csv",
+                                (dir / "other.csv").string()});
+  CHECK(contains(other.out, "scorer: seed 2, 6 samples per reference"));
+  const std::string other_rows = slurp(dir / "other.csv");
+  CHECK(other_rows != rows);
+  CHECK(lines_of(other_rows).size() == lines_of(rows).size());
+  CHECK(lines_of(other_rows)[0] == lines_of(rows)[0]);
+  CHECK(field(lines_of(other_rows)[1], 0) == field(lines_of(rows)[1], 0));
+  expect_error({"select", "--model", run.string(), "--scorer-seed", "2", "--apply"}, 2, {"--apply", "training's scorer"});
+  expect_error({"select", "--model", run.string(), "--samples", "8", "--apply"}, 2, {"--apply", "training's scorer"});
+  expect_error({"select", "--model", run.string(), "--samples", "1"}, 2, {"--samples", "[2, 1000]"});
+  expect_error({"select", "--model", run.string(), "--scorer-seed", "-1"}, 2, {"--scorer-seed", ">= 0"});
+  CHECK(slurp(run / "validation.csv") == rows);
   CHECK(slurp(run / "best" / "checkpoint.bin") == best);
 
   // Bad input: a clear one-line error, nothing written.
