@@ -49,9 +49,7 @@ int run_select(int argc, char** argv) {
                         "Score every kept snapshot of a run on its validation split again, with this binary's validation scorer,\n"
                         "and choose among them by the selection rule (docs/training.md, \"Data, validation split and snapshot selection\").\n"
                         "Prints one line per snapshot and the choice; changes nothing in the run unless --apply.");
-  const metrics::ValidationOptions training_scorer_options;  // what `suhmo train` scores with
-  const std::string training_seed = std::to_string(training_scorer_options.seed);
-  const std::string training_samples = std::to_string(training_scorer_options.samples);
+  const std::string training_seed = std::to_string(metrics::ValidationOptions{}.seed);
   // clang-format off
   opts.add_options()
     ("model", "run directory trained with --keep-every and a validation split", cxxopts::value<std::string>())
@@ -60,8 +58,7 @@ int run_select(int argc, char** argv) {
               "and RUNDIR/best")
     ("scorer-seed", "generation seed of the scorer (training's: " + training_seed + "); another seed measures how much of "
                     "the choice is the scorer's own sampling noise", cxxopts::value<long long>()->default_value(training_seed))
-    ("samples", "sequences generated per reference (training's: " + training_samples + ")",
-                cxxopts::value<int>()->default_value(training_samples))
+    ("samples", "sequences generated per reference (default: the run's --validation-samples)", cxxopts::value<int>())
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
     ("h,help", "show this help");
   // clang-format on
@@ -78,17 +75,14 @@ int run_select(int argc, char** argv) {
   if (!csv.empty() && fs::exists(csv)) throw UsageError("--csv " + csv + " exists; name a new file");
   require_files({{"--csv", csv}}, {});
   const bool apply = a.count("apply") > 0;
-  metrics::ValidationOptions scorer_options = training_scorer_options;
   const long long scorer_seed = a["scorer-seed"].as<long long>();
   if (scorer_seed < 0) throw UsageError("--scorer-seed must be >= 0, got " + std::to_string(scorer_seed));
-  const int samples = a["samples"].as<int>();
-  if (samples < 2 || samples > 1000) throw UsageError("--samples must be in [2, 1000] (diversity needs two), got " + std::to_string(samples));
-  const bool training_scorer =
-      static_cast<std::uint64_t>(scorer_seed) == training_scorer_options.seed && samples == training_scorer_options.samples;
-  // A run's rows all come from the scorer training uses, so a --resume adds rows that compare with them.
-  if (apply && !training_scorer) throw UsageError("--apply makes the rows the run's, so it takes training's scorer: no --scorer-seed or --samples");
-  scorer_options.seed = static_cast<std::uint64_t>(scorer_seed);
-  scorer_options.samples = samples;
+  std::optional<int> samples;
+  if (a.count("samples")) {
+    samples = a["samples"].as<int>();
+    if (*samples < 2 || *samples > 1000)
+      throw UsageError("--samples must be in [2, 1000] (diversity needs two), got " + std::to_string(*samples));
+  }
   set_threads(a["threads"].as<int>());
 
   const std::string last = checkpoint_path(run);
@@ -98,6 +92,23 @@ int run_select(int argc, char** argv) {
   const nn::Checkpoint checkpoint = nn::load_checkpoint(last);
   if (!checkpoint.extra.count(kRunDataKey))
     throw std::runtime_error(last + " does not record the run's dataset and validation split, so they cannot be rebuilt");
+  // The scorer training used, from the run's configuration (older runs: the scorer of their time).
+  const auto train_text = checkpoint.extra.find("train_config");
+  if (train_text == checkpoint.extra.end()) throw std::runtime_error(last + " has no training configuration");
+  metrics::ValidationOptions training_scorer;
+  try {
+    training_scorer = run_scorer_options(models::TrainConfig::parse(train_text->second));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(last + ": its training configuration: " + e.what());
+  }
+  metrics::ValidationOptions scorer_options = training_scorer;
+  scorer_options.seed = static_cast<std::uint64_t>(scorer_seed);
+  if (samples) scorer_options.samples = *samples;
+  const bool training_scorer_used = scorer_options.seed == training_scorer.seed && scorer_options.samples == training_scorer.samples;
+  // A run's rows all come from the scorer training uses, so the rows a --resume adds compare with them.
+  if (apply && !training_scorer_used)
+    throw UsageError("--apply makes the rows the run's, so it takes the scorer training used (seed " + training_seed + ", " +
+                     std::to_string(training_scorer.samples) + " samples)");
   RunData data;
   try {
     data = prepare_resumed_run_data(RunDataRequest{}, run, checkpoint);
@@ -108,10 +119,10 @@ int run_select(int argc, char** argv) {
   const std::vector<std::int64_t> iterations = snapshot_iterations(run);
   std::printf("suhmo select: %s, %zu snapshots, validation split %s (%zu tracks) of %s\n", run.c_str(), iterations.size(),
               data::join_identities(data.validation_identities).c_str(), data.validation.size(), data.dir.c_str());
-  if (!training_scorer)
-    std::printf("scorer: seed %llu, %d samples per reference (training's: seed %s, %s), so the rows differ from training's\n",
-                static_cast<unsigned long long>(scorer_options.seed), scorer_options.samples, training_seed.c_str(),
-                training_samples.c_str());
+  if (!training_scorer_used)
+    std::printf("scorer: seed %llu, %d samples per reference (training's: seed %llu, %d), so the rows differ from training's\n",
+                static_cast<unsigned long long>(scorer_options.seed), scorer_options.samples,
+                static_cast<unsigned long long>(training_scorer.seed), training_scorer.samples);
   const SnapshotScorer scorer = make_snapshot_scorer(data, scorer_options);
 
   // The rows go to a scratch file in the run first, so a kill leaves the run as it was; it is gone

@@ -410,7 +410,7 @@ TrainRun configure(const cxxopts::ParseResult& a, int ranks) {
   }
   if (run.train.keep_every > 0 && !run.data.validation.empty()) {
     try {
-      run.scorer = make_snapshot_scorer(run.data);
+      run.scorer = make_snapshot_scorer(run.data, run_scorer_options(run.train));
     } catch (const std::exception& e) {
       throw std::runtime_error("validation split of " + run.data.dir + " (" + data::join_identities(run.data.validation_identities) +
                                "): " + e.what());

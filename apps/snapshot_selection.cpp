@@ -27,6 +27,12 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
 
 }  // namespace
 
+metrics::ValidationOptions run_scorer_options(const models::TrainConfig& train) {
+  metrics::ValidationOptions o;
+  o.samples = train.validation_samples;
+  return o;
+}
+
 SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::ValidationOptions& options) {
   // Fitted once: the suite on the training tracks, plausibility calibrated and references cut on
   // the validation tracks. Generation seeds come from the scorer's options, never from the trainer.

@@ -18,10 +18,13 @@ namespace suhmo::cli {
 /// Scores one generator on the validation split. Must not touch training's random state.
 using SnapshotScorer = std::function<metrics::SnapshotScore(models::Generator&)>;
 
-/// The scorer of a run: fitted once on its training and validation tracks. Training uses the
-/// default options; `suhmo select` may score with other generation seeds or more samples, to
+/// The scorer's options a run's training configuration asks for (--validation-samples).
+metrics::ValidationOptions run_scorer_options(const models::TrainConfig& train);
+
+/// The scorer of a run: fitted once on its training and validation tracks. Training scores with
+/// run_scorer_options; `suhmo select` may score with other generation seeds or sample counts, to
 /// measure how much of a choice is the scorer's own sampling noise.
-SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::ValidationOptions& options = {});
+SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::ValidationOptions& options);
 
 class SnapshotSelection {
  public:

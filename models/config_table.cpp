@@ -107,6 +107,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   if (version < 13 && kind == ConfigKind::Model) kv.emplace("reversion_room", "0");
   // Texts before version 14 have no room towards the mean shape.
   if (version < 14 && kind == ConfigKind::Model) kv.emplace("return_room", "0");
+  // Texts before version 15 scored snapshots with 4 sequences per validation reference.
+  if (version < 15 && kind == ConfigKind::Train) kv.emplace("validation_samples", "4");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

@@ -115,6 +115,12 @@ TEST_CASE("config texts: versions and the migration of version 1", "[config]") {
   CHECK(ModelConfig::parse(v6_model).to_text() == model);
   CHECK(ModelConfig::parse(non_default_vae.to_text()).to_text() != model);
   CHECK_THROWS_WITH(ModelConfig::parse(with(model, "kl_weight", "")), Catch::Contains("missing key 'kl_weight'"));
+  // A version 14 run scored its snapshots with 4 sequences per validation reference, and its
+  // resumed rows must compare with those.
+  const std::string v14_train = with(with(train, "config_version", "14"), "validation_samples", "");
+  CHECK(TrainConfig::parse(v14_train).validation_samples == 4);
+  CHECK(TrainConfig{}.validation_samples == 16);
+  CHECK_THROWS_WITH(TrainConfig::parse(with(train, "validation_samples", "")), Catch::Contains("missing key 'validation_samples'"));
 }
 
 TEST_CASE("a run directory written before the configuration tables loads, and resumes as that code continued it",
