@@ -22,6 +22,7 @@
 #include "metrics/selection.hpp"
 #include "metrics/validation.hpp"
 #include "models/animator.hpp"
+#include "models/config.hpp"
 #include "nn/checkpoint.hpp"
 
 namespace suhmo::cli {
@@ -77,12 +78,7 @@ int run_select(int argc, char** argv) {
   const bool apply = a.count("apply") > 0;
   const long long scorer_seed = a["scorer-seed"].as<long long>();
   if (scorer_seed < 0) throw UsageError("--scorer-seed must be >= 0, got " + std::to_string(scorer_seed));
-  std::optional<int> samples;
-  if (a.count("samples")) {
-    samples = a["samples"].as<int>();
-    if (*samples < 2 || *samples > 1000)
-      throw UsageError("--samples must be in [2, 1000] (diversity needs two), got " + std::to_string(*samples));
-  }
+  const std::optional<int> samples = a.count("samples") ? std::optional<int>(a["samples"].as<int>()) : std::nullopt;
   set_threads(a["threads"].as<int>());
 
   const std::string last = checkpoint_path(run);
@@ -95,15 +91,23 @@ int run_select(int argc, char** argv) {
   // The scorer training used, from the run's configuration (older runs: the scorer of their time).
   const auto train_text = checkpoint.extra.find("train_config");
   if (train_text == checkpoint.extra.end()) throw std::runtime_error(last + " has no training configuration");
-  metrics::ValidationOptions training_scorer;
+  models::TrainConfig train;
   try {
-    training_scorer = run_scorer_options(models::TrainConfig::parse(train_text->second));
+    train = models::TrainConfig::parse(train_text->second);
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(last + ": its training configuration: " + e.what());
   }
-  metrics::ValidationOptions scorer_options = training_scorer;
+  const metrics::ValidationOptions training_scorer = run_scorer_options(train);
+  if (samples) {  // the range of --validation-samples
+    train.validation_samples = *samples;
+    try {
+      models::find_setting(models::TrainConfig::settings(), "validation_samples")->check_range(train);
+    } catch (const models::SettingError& e) {
+      throw UsageError("--samples " + e.problem());
+    }
+  }
+  metrics::ValidationOptions scorer_options = run_scorer_options(train);
   scorer_options.seed = static_cast<std::uint64_t>(scorer_seed);
-  if (samples) scorer_options.samples = *samples;
   const bool training_scorer_used = scorer_options.seed == training_scorer.seed && scorer_options.samples == training_scorer.samples;
   // A run's rows all come from the scorer training uses, so the rows a --resume adds compare with them.
   if (apply && !training_scorer_used)

@@ -312,7 +312,7 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   CHECK(field(lines_of(other_rows)[1], 0) == field(lines_of(rows)[1], 0));
   expect_error({"select", "--model", run.string(), "--scorer-seed", "2", "--apply"}, 2, {"--apply", "the scorer training used"});
   expect_error({"select", "--model", run.string(), "--samples", "8", "--apply"}, 2, {"--apply", "the scorer training used"});
-  expect_error({"select", "--model", run.string(), "--samples", "1"}, 2, {"--samples", "[2, 1000]"});
+  expect_error({"select", "--model", run.string(), "--samples", "1"}, 2, {"--samples", "must be in [2, 1000]"});
   expect_error({"select", "--model", run.string(), "--scorer-seed", "-1"}, 2, {"--scorer-seed", ">= 0"});
   CHECK(slurp(run / "validation.csv") == rows);
   CHECK(slurp(run / "best" / "checkpoint.bin") == best);
