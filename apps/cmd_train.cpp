@@ -102,8 +102,11 @@ const std::vector<Preset>& presets() {
         {"mean_reversion", "0.05"}, {"batch", "16"}, {"lr_g", "5e-4"}, {"lr_d", "2e-4"}, {"iters", "6000"}, {"burn_in", "360"},
         {"lambda_speed", "3"}, {"lambda_offset", "10"}, {"noise_dim", "16"}, {"lambda_spread", "3"}, {"keep_every", "500"}},
        // Measured on the validation split: the Transformer at weight 3 moves too fast (median speed ratio 1.23);
-       // its snapshots swing in pace, and a short weight average of G selects better ones (docs/training.md).
-       {{"transformer", "lambda_spread", "1"}, {"transformer", "ema_decay", "0.99"}}},
+       // its snapshots swing in pace, and a short weight average of G selects better ones. The RNN leaves a
+       // rare face a little and is selected better with room towards its expected shape and the mean shape;
+       // the Transformer's selected snapshots are worse with it (docs/training.md).
+       {{"transformer", "lambda_spread", "1"}, {"transformer", "ema_decay", "0.99"}, {"rnn", "expected_shape_reversion", "1"},
+        {"rnn", "reversion_room", "1"}, {"rnn", "return_room", "1"}}},
       {"paper",
        "the paper's setting (section 4.1)",
        {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},

@@ -232,7 +232,9 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   const auto [gan, gan_training] = configuration("gan", {});
   CHECK(gan_training.lambda_speed == 3.0);
   CHECK(gan_training.lambda_offset == 10.0);
-  CHECK_FALSE(gan.expected_shape_reversion);
+  CHECK(gan.expected_shape_reversion);  // the preset's values for the RNN
+  CHECK(gan.reversion_room);
+  CHECK(gan.return_room);
   CHECK(gan.mean_reversion == 0.05);
   CHECK(gan.output_space == models::OutputSpace::PoseExpression);
   CHECK(gan.expression_bound == 1.0);
@@ -247,6 +249,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(landmarks.velocity_modes == 24);
   CHECK_FALSE(landmarks.scaled_steps);
   CHECK_FALSE(landmarks.bounded_state);
+  CHECK_FALSE(landmarks.return_room);  // the landmark output has no expression coefficients
   CHECK(landmarks.expression_bound == models::ModelConfig{}.expression_bound);
   CHECK(gan_training.ema_decay == 0.0);
   CHECK(gan.discriminator_variant() == models::Variant::Rnn);
@@ -254,6 +257,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(transformer.discriminator_variant() == models::Variant::Rnn);  // LSTM discriminators in the cpu preset
   CHECK(transformer_training.lambda_spread == 1.0);  // the preset's values for the Transformer
   CHECK(transformer_training.ema_decay == 0.99);
+  CHECK_FALSE(transformer.expected_shape_reversion);
+  CHECK_FALSE(transformer.return_room);
   const auto [transformer_asked, transformer_asked_training] =
       configuration("transformer_spread", {"--variant", "transformer", "--lambda-spread", "3"});
   CHECK(transformer_asked_training.lambda_spread == 3.0);  // a flag beats the preset's variant value
@@ -264,6 +269,7 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(l2_training.lambda_offset == 0.0);
   CHECK(l2_training.lambda_spread == 0.0);
   CHECK(l2.noise_dim == 0);
+  CHECK(l2.return_room);  // the generator's structure stays: L2-only is the same generator without D
   const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
@@ -272,6 +278,8 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(delta.output_space == models::OutputSpace::Landmarks);
   CHECK_FALSE(delta.scaled_steps);
   CHECK_FALSE(delta.bounded_state);
+  CHECK_FALSE(delta.expected_shape_reversion);
+  CHECK_FALSE(delta.return_room);
   CHECK(delta_training.lambda_speed == 3.0);  // a loss, not a generator structure: the delta baseline keeps it
   const auto [actor, actor_training] = configuration("actor", {"--variant", "actor", "--embed", "8", "--latent", "4", "--vae-layers", "1"});
   CHECK(actor.output_space == models::OutputSpace::Landmarks);
