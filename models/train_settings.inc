@@ -68,8 +68,8 @@ SUHMO_SETTING(std::int64_t, keep_every, 0, closed(0, 1e9), MayChange,
               "also keep a snapshot every N iterations in RUNDIR/snapshots/ITER, a run directory each, scored on the "
               "validation split into RUNDIR/validation.csv; the best is copied to RUNDIR/best (0 = none)")
 // The choice among snapshots must not be the scorer's own sampling noise: with 4 sequences per
-// reference, scoring the same snapshots with other generation seeds changes KMD_40 by about a
-// fifth and the choice in most runs; with 16, by a few per cent (docs/training.md).
+// reference, scoring the same snapshots with other generation seeds changed KMD_40 by 6-21 %
+// and the RNN's choice in every run measured; with 16, KMD_40 by 3-8 % (docs/training.md).
 SUHMO_SETTING(int, validation_samples, 16, closed(2, 1000), Fixed,
               "sequences generated per validation reference to score a snapshot (more: a choice less of the scorer's own "
               "sampling noise, and a slower score)")
