@@ -133,6 +133,11 @@ const std::vector<BaselineReset> kBaselineResets{
     // the paper's output: velocity modes instead
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room"}},
     {"adversarial", "0", {"lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim"}},
+    // The RNN's rooms need the expected shape and the bounded state (and the room to the mean shape
+    // the reversion room): turning one off turns off what rests on it, unless that is asked for too.
+    {"expected_shape_reversion", "0", {"reversion_room", "return_room"}},
+    {"bounded_state", "0", {"reversion_room", "return_room"}},
+    {"reversion_room", "0", {"return_room"}},
     // The variational baselines: none of SUHMo's generator or GAN training options apply.
     {"variant", "actor", {"velocity_modes", "mean_reversion", "anchor_input", "output_space", "expression_modes", "expression_bound",
                           "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim", "burn_in"}},

@@ -270,6 +270,16 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(l2_training.lambda_spread == 0.0);
   CHECK(l2.noise_dim == 0);
   CHECK(l2.return_room);  // the generator's structure stays: L2-only is the same generator without D
+  // Turning off what the RNN's rooms rest on turns them off too.
+  const auto [no_expected, no_expected_training] = configuration("no_expected_shape", {"--expected-shape-reversion=false"});
+  CHECK_FALSE(no_expected.reversion_room);
+  CHECK_FALSE(no_expected.return_room);
+  const auto [unbounded, unbounded_training] = configuration("unbounded_state", {"--bounded-state=false"});
+  CHECK_FALSE(unbounded.return_room);
+  CHECK(unbounded.expected_shape_reversion);
+  const auto [no_room, no_room_training] = configuration("no_reversion_room", {"--reversion-room=false"});
+  CHECK(no_room.expected_shape_reversion);
+  CHECK_FALSE(no_room.return_room);
   const auto [l2_asked, l2_asked_training] = configuration("l2only_speed", {"--adversarial=false", "--lambda-speed", "2"});
   CHECK(l2_asked_training.lambda_speed == 2.0);
   const auto [delta, delta_training] = configuration("delta", {"--delta"});
