@@ -89,7 +89,7 @@ int run_select(int argc, char** argv) {
   if (!checkpoint.extra.count(kRunDataKey))
     throw std::runtime_error(last + " does not record the run's dataset and validation split, so they cannot be rebuilt");
   // The scorer training used, from the run's configuration (older runs: the scorer of their time).
-  const auto train_text = checkpoint.extra.find("train_config");
+  const auto train_text = checkpoint.extra.find(models::kTrainConfigKey);
   if (train_text == checkpoint.extra.end()) throw std::runtime_error(last + " has no training configuration");
   models::TrainConfig train;
   try {

@@ -324,7 +324,7 @@ void read_checkpoint_configuration(TrainRun& run) {
   run.resumed = std::make_unique<nn::Checkpoint>(nn::load_checkpoint(path));
   const nn::Checkpoint& c = *run.resumed;
   if (c.kind != models::kCheckpointKind) throw nn::CheckpointError(path + ": not a SUHMo checkpoint (kind '" + c.kind + "')");
-  auto it = c.extra.find("train_config");
+  auto it = c.extra.find(models::kTrainConfigKey);
   if (it == c.extra.end()) throw nn::CheckpointError(path + ": no training configuration");
   try {
     run.model = ModelConfig::parse(c.config);
@@ -698,7 +698,7 @@ std::unique_ptr<models::ModelTrainer> start_ranks(const cxxopts::ParseResult& a,
           const nn::Checkpoint c = nn::parse_checkpoint(reinterpret_cast<const std::uint8_t*>(start.data()), start.size(),
                                                         "rank 0's starting checkpoint");
           run.model = ModelConfig::parse(c.config);
-          run.train = TrainConfig::parse(c.extra.at("train_config"));
+          run.train = TrainConfig::parse(c.extra.at(models::kTrainConfigKey));
           run.quiet = true;
           trainer = models::make_trainer(run.model, run.train, run.data.train, &group);
           trainer->restore(c);

@@ -61,7 +61,7 @@ struct SelectionRule {
 
 struct ValidationOptions {
   int references = 24;       ///< validation windows used as references, evenly spread
-  int samples = 4;           ///< sequences per reference (diversity needs >= 2)
+  int samples = 4;           ///< sequences per reference (diversity needs >= 2; training: --validation-samples)
   int horizon = 80;          ///< frames generated per reference (>= 80: speed ratio and diversity at 80)
   int stride = 20;           ///< between candidate validation windows
   int drift_references = 8;  ///< of the references, also generated to drift_frames

@@ -76,6 +76,8 @@ std::unique_ptr<ModelTrainer> make_trainer(const ModelConfig& model, const Train
 
 /// Model kind written into checkpoints (every variant: generate and eval load any of them).
 inline constexpr const char* kCheckpointKind = "suhmo-gan";
+/// The checkpoint's extra key holding the run's training configuration (TrainConfig::to_text()).
+inline constexpr const char* kTrainConfigKey = "train_config";
 
 /// The training windows of a run: 2 history frames, max_observed observed and pred_len frames.
 data::SamplerOptions sampler_options(const ModelConfig& m, const TrainConfig& t);

@@ -435,7 +435,7 @@ nn::Checkpoint Trainer::checkpoint() const {
   c.stores.push_back(nn::snapshot_store("generator", generator_->params(), adam_g_.get()));
   c.stores.push_back(nn::snapshot_store("discriminators", discriminators_->params(), adam_d_.get()));
   if (ema_generator_) c.stores.push_back(nn::snapshot_store(kAveragedGeneratorStore, ema_generator_->params()));
-  c.extra["train_config"] = train_.to_text();
+  c.extra[kTrainConfigKey] = train_.to_text();
   c.extra["iteration"] = std::to_string(iteration_);
   c.extra["rng"] = rng_text(rng_);
   c.extra["data_rng"] = rng_text(data_rng_);

@@ -86,7 +86,7 @@ nn::Checkpoint VaeTrainer::checkpoint() const {
   c.kind = kCheckpointKind;
   c.config = model_.to_text();
   c.stores.push_back(nn::snapshot_store("generator", model_net_->params(), adam_.get()));
-  c.extra["train_config"] = train_.to_text();
+  c.extra[kTrainConfigKey] = train_.to_text();
   c.extra["iteration"] = std::to_string(iteration_);
   c.extra["rng"] = rng_text(rng_);
   c.extra["data_rng"] = rng_text(data_rng_);
