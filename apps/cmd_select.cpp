@@ -60,6 +60,11 @@ int run_select(int argc, char** argv) {
     ("scorer-seed", "generation seed of the scorer (training's: " + training_seed + "); another seed measures how much of "
                     "the choice is the scorer's own sampling noise", cxxopts::value<long long>()->default_value(training_seed))
     ("samples", "sequences generated per reference (default: the run's --validation-samples)", cxxopts::value<int>())
+    ("speed-against-train", "true: the speed ratio divides by the training tracks' pace; false: by the validation "
+                            "references' own (default: the run's --speed-against-train)",
+     cxxopts::value<std::string>()->implicit_value("true"), "BOOL")
+    ("data", "the run's dataset, moved: a folder with the content the run recorded (default: the folder it recorded)",
+     cxxopts::value<std::string>(), "DIR")
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
     ("h,help", "show this help");
   // clang-format on
@@ -106,27 +111,49 @@ int run_select(int argc, char** argv) {
       throw UsageError("--samples " + e.problem());
     }
   }
+  if (a.count("speed-against-train")) {  // parsed as the training setting's own text
+    try {
+      models::find_setting(models::TrainConfig::settings(), "speed_against_train")->set(train, a["speed-against-train"].as<std::string>());
+    } catch (const models::SettingError& e) {
+      throw UsageError("--speed-against-train " + e.problem());
+    }
+  }
   metrics::ValidationOptions scorer_options = run_scorer_options(train);
   scorer_options.seed = static_cast<std::uint64_t>(scorer_seed);
-  const bool training_scorer_used = scorer_options.seed == training_scorer.seed && scorer_options.samples == training_scorer.samples;
+  const bool training_scorer_used = scorer_options.seed == training_scorer.seed && scorer_options.samples == training_scorer.samples &&
+                                    scorer_options.speed_against_train == training_scorer.speed_against_train;
+  auto pace_of = [](const metrics::ValidationOptions& o) { return o.speed_against_train ? "the training tracks' pace" : "the references' own pace"; };
   // A run's rows all come from the scorer training uses, so the rows a --resume adds compare with them.
   if (apply && !training_scorer_used)
     throw UsageError("--apply makes the rows the run's, so it takes the scorer training used (seed " + training_seed + ", " +
-                     std::to_string(training_scorer.samples) + " samples)");
+                     std::to_string(training_scorer.samples) + " samples, speed against " + pace_of(training_scorer) + ")");
+  // The rows must be those of the people the run held out, so moved data must be the same data.
+  RunDataRequest request;
+  if (a.count("data")) {
+    request.data = a["data"].as<std::string>();
+    request.allow_other_data = true;
+    if (!fs::is_directory(*request.data)) throw UsageError("--data " + *request.data + " is not a folder");
+  }
   RunData data;
   try {
-    data = prepare_resumed_run_data(RunDataRequest{}, run, checkpoint);
+    data = prepare_resumed_run_data(request, run, checkpoint);
   } catch (const std::exception& e) {
-    throw std::runtime_error(std::string("the run's validation split cannot be rebuilt: ") + e.what());
+    throw std::runtime_error(std::string("the run's validation split cannot be rebuilt: ") + e.what() +
+                             (request.data ? "" : " (select: --data DIR names the same data, moved)"));
   }
+  if (const auto recorded = checkpoint.extra.find(kRunDataFingerprintKey);
+      request.data && recorded != checkpoint.extra.end() && recorded->second != data.fingerprint)
+    throw UsageError("--data " + *request.data + " is not the data " + run + " was trained on (fingerprint " + data.fingerprint +
+                     ", recorded " + recorded->second + ")");
   if (data.validation.empty()) throw std::runtime_error(run + " was trained without a validation split: there is nothing to choose on");
   const std::vector<std::int64_t> iterations = snapshot_iterations(run);
   std::printf("suhmo select: %s, %zu snapshots, validation split %s (%zu tracks) of %s\n", run.c_str(), iterations.size(),
               data::join_identities(data.validation_identities).c_str(), data.validation.size(), data.dir.c_str());
   if (!training_scorer_used)
-    std::printf("scorer: seed %llu, %d samples per reference (training's: seed %llu, %d), so the rows differ from training's\n",
-                static_cast<unsigned long long>(scorer_options.seed), scorer_options.samples,
-                static_cast<unsigned long long>(training_scorer.seed), training_scorer.samples);
+    std::printf("scorer: seed %llu, %d samples per reference, speed against %s (training's: seed %llu, %d, %s), so the rows differ "
+                "from training's\n",
+                static_cast<unsigned long long>(scorer_options.seed), scorer_options.samples, pace_of(scorer_options),
+                static_cast<unsigned long long>(training_scorer.seed), training_scorer.samples, pace_of(training_scorer));
   const SnapshotScorer scorer = make_snapshot_scorer(data, scorer_options);
 
   // The rows go to a scratch file in the run first, so a kill leaves the run as it was; it is gone

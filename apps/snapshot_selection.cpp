@@ -30,6 +30,7 @@ std::vector<TrackMatrix> frames_of(const std::vector<Track>& tracks) {
 metrics::ValidationOptions run_scorer_options(const models::TrainConfig& train) {
   metrics::ValidationOptions o;
   o.samples = train.validation_samples;
+  o.speed_against_train = train.speed_against_train;
   return o;
 }
 

@@ -79,6 +79,12 @@ ValidationScorer::ValidationScorer(const std::vector<TrackMatrix>& train, const 
   for (std::size_t i = 0; i < refs_.size(); ++i)
     if (is_drift_[i]) real_continuations.emplace_back(refs_[i].middleRows(1, o.horizon));
   real_implausible_ = suite_.plausibility().implausible_share(real_continuations);
+  std::vector<TrackMatrix> train_windows;
+  if (o.speed_against_train) train_windows = cut_windows(train, o.horizon + 1, o.stride);
+  const std::vector<TrackMatrix>& paced = o.speed_against_train ? train_windows : refs_;
+  if (paced.empty()) fail("the train tracks give no window of " + std::to_string(o.horizon + 1) + " frames to measure the real pace on");
+  real_pace_40_ = mean_speed(rows_of(paced, 1, kScoredFrames));
+  real_pace_80_ = mean_speed(rows_of(paced, kScoredFrames + 1, kScoredFrames));
 }
 
 void ValidationScorer::apply_rule(ValidationScore& s) const {
@@ -167,8 +173,8 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
   const MetricReport r40 = suite_.evaluate(real_1_40, sample0_1_40);
   for (const FmdScore& f : r40.fmd)
     if (f.tau == kScoredFrames) v.fmd40 = f.result.distance;
-  v.speed_ratio_40 = ratio(mean_speed(all_1_40), mean_speed(real_1_40));
-  v.speed_ratio_80 = ratio(mean_speed(all_41_80), mean_speed(real_41_80));
+  v.speed_ratio_40 = ratio(mean_speed(all_1_40), real_pace_40_);
+  v.speed_ratio_80 = ratio(mean_speed(all_41_80), real_pace_80_);
   v.static_share = static_share(all_41_80, static_threshold(real_41_80, suite_.config().static_fraction));
   std::vector<TrackMatrix> real_0_80;
   for (const TrackMatrix& w : refs_) real_0_80.emplace_back(w.topRows(2 * kScoredFrames + 1));

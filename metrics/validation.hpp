@@ -19,7 +19,11 @@
 //   fmd40                  FMD_40 of frames 1..40 of sample 0 against the references' real frames
 //                          1..40 (paired, as in eval; small N, so biased: reported, not ranked on)
 //   speed_ratio_40/_80     mean speed of generated frames 1..40 / 41..80 (all samples) over the
-//                          real frames 1..40 / 41..80 of the reference windows
+//                          real pace: frames 1..40 / 41..80 of every train window (horizon + 1
+//                          frames at `stride`), or with speed_against_train off of the reference
+//                          windows. A generator cannot know a person's pace from one pose, so the
+//                          pace to meet is people's, and a few validation windows of a few people
+//                          estimate it badly (docs/training.md).
 //   static_share           near-static share of generated frames 41..80 (all samples)
 //   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
 //   rare_implausible       implausible share of the rare faces' generations, frames 1..drift_frames:
@@ -69,6 +73,7 @@ struct ValidationOptions {
   int drift_frames = 400;
   int block = 40;
   std::uint64_t seed = 1;
+  bool speed_against_train = true;  ///< the speed ratio's real pace (training: --speed-against-train)
   SelectionRule rule;
 };
 
@@ -117,6 +122,9 @@ class ValidationScorer {
   /// Implausible share of the real frames 1..horizon of the drift references' windows: the
   /// share the rule's implausibility bar is relative to.
   double real_implausible() const { return real_implausible_; }
+  /// The real pace the speed ratios divide by: mean speed of real frames 1..40 and 41..80.
+  double real_pace_40() const { return real_pace_40_; }
+  double real_pace_80() const { return real_pace_80_; }
   const ValidationOptions& options() const { return options_; }
 
  private:
@@ -126,6 +134,7 @@ class ValidationScorer {
   std::vector<TrackMatrix> refs_, rare_refs_;
   std::vector<bool> is_drift_;
   double real_implausible_ = 0, rare_real_implausible_ = 0;
+  double real_pace_40_ = 0, real_pace_80_ = 0;
 };
 
 }  // namespace suhmo::metrics

@@ -109,6 +109,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   if (version < 14 && kind == ConfigKind::Model) kv.emplace("return_room", "0");
   // Texts before version 15 scored snapshots with 4 sequences per validation reference.
   if (version < 15 && kind == ConfigKind::Train) kv.emplace("validation_samples", "4");
+  // Texts before version 16 judged a snapshot's pace against the validation references' own continuations.
+  if (version < 16 && kind == ConfigKind::Train) kv.emplace("speed_against_train", "0");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

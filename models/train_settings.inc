@@ -73,6 +73,13 @@ SUHMO_SETTING(std::int64_t, keep_every, 0, closed(0, 1e9), MayChange,
 SUHMO_SETTING(int, validation_samples, 16, closed(2, 1000), Fixed,
               "sequences generated per validation reference to score a snapshot (more: a choice less of the scorer's own "
               "sampling noise, and a slower score)")
+// The pace a snapshot's motion is judged against. The validation references are a few windows
+// of a few people: on the bundled split they move at 1.34x the pace of the training people (one
+// window at 3x), and a generator's pace hardly depends on its reference, so their own
+// continuations let through motion far faster than people's (docs/training.md).
+SUHMO_SETTING(bool, speed_against_train, true, unbounded(), Fixed,
+              "the validation scorer's speed ratio divides by the pace of the training tracks (false: of the "
+              "validation references' own continuations)")
 // Snapshots are selected on people training never saw, and never on the test split
 // (data/split.hpp: which identities, by a hash of their names). The identities held out are
 // recorded in the checkpoint next to this share.

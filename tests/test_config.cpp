@@ -121,6 +121,11 @@ TEST_CASE("config texts: versions and the migration of version 1", "[config]") {
   CHECK(TrainConfig::parse(v14_train).validation_samples == 4);
   CHECK(TrainConfig{}.validation_samples == 16);
   CHECK_THROWS_WITH(TrainConfig::parse(with(train, "validation_samples", "")), Catch::Contains("missing key 'validation_samples'"));
+  // A version 15 run judged its snapshots' pace against the validation references' own.
+  const std::string v15_train = with(with(train, "config_version", "15"), "speed_against_train", "");
+  CHECK_FALSE(TrainConfig::parse(v15_train).speed_against_train);
+  CHECK(TrainConfig{}.speed_against_train);
+  CHECK_THROWS_WITH(TrainConfig::parse(with(train, "speed_against_train", "")), Catch::Contains("missing key 'speed_against_train'"));
 }
 
 TEST_CASE("a run directory written before the configuration tables loads, and resumes as that code continued it",

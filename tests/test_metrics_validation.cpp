@@ -114,6 +114,31 @@ TEST_CASE("validation scorer: real motion is admitted and beats static and rando
   CHECK(ValidationScorer::csv_row(good).find(',') != std::string::npos);
 }
 
+TEST_CASE("validation scorer: the pace to meet is the training tracks', or the references' own", "[metrics][validation]") {
+  if (suhmo::testing::skip_without_real_landmarks()) return;
+  const Fixture& f = fixture();
+  // The training tracks' pace does not depend on which validation tracks are given.
+  const std::vector<TrackMatrix> fewer(f.validation.begin(), f.validation.begin() + static_cast<std::ptrdiff_t>(f.validation.size() / 2));
+  const ValidationScorer other_people(f.train, fewer);
+  CHECK(other_people.real_pace_40() == f.scorer.real_pace_40());
+  CHECK(other_people.real_pace_80() == f.scorer.real_pace_80());
+  // The references' own pace is that of their frames 1..40 and 41..80.
+  ValidationOptions own;
+  own.speed_against_train = false;
+  const ValidationScorer by_references(f.train, f.validation, own);
+  std::vector<TrackMatrix> real_1_40;
+  for (const TrackMatrix& w : by_references.references()) real_1_40.emplace_back(w.middleRows(1, 40));
+  CHECK(by_references.real_pace_40() == Approx(mean_speed(real_1_40)).epsilon(1e-12));
+  CHECK(by_references.real_pace_40() != Approx(f.scorer.real_pace_40()).epsilon(1e-3));
+  // The same generations, judged against either pace: only the denominator differs.
+  const ValidationScore walk_train = f.scorer.score(random_walk(0.5 * mean_speed(f.validation)));
+  const ValidationScore walk_own = by_references.score(random_walk(0.5 * mean_speed(f.validation)));
+  CHECK(walk_train.speed_ratio_40 > 0.0);
+  CHECK(walk_train.speed_ratio_40 * f.scorer.real_pace_40() == Approx(walk_own.speed_ratio_40 * by_references.real_pace_40()).epsilon(1e-12));
+  CHECK(walk_train.speed_ratio_80 * f.scorer.real_pace_80() == Approx(walk_own.speed_ratio_80 * by_references.real_pace_80()).epsilon(1e-12));
+  CHECK(walk_train.kmd40.value == walk_own.kmd40.value);
+}
+
 TEST_CASE("validation scorer: the rarest face of each track is scored apart", "[metrics][validation]") {
   if (suhmo::testing::skip_without_real_landmarks()) return;
   const Fixture& f = fixture();

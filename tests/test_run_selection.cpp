@@ -314,7 +314,39 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   expect_error({"select", "--model", run.string(), "--samples", "8", "--apply"}, 2, {"--apply", "the scorer training used"});
   expect_error({"select", "--model", run.string(), "--samples", "1"}, 2, {"--samples", "must be in [2, 1000]"});
   expect_error({"select", "--model", run.string(), "--scorer-seed", "-1"}, 2, {"--scorer-seed", ">= 0"});
+  // The pace of the references' own continuations instead of the training tracks': the same
+  // generations (KMD_40 equal), other speed ratios; not training's rows either.
+  const Result own_pace = exec_ok({"select", "--model", run.string(), "--speed-against-train=false", "--csv",
+                                   (dir / "own-pace.csv").string()});
+  CHECK(contains(own_pace.out, "speed against the references' own pace (training's: seed 1, 16, the training tracks' pace)"));
+  const std::vector<std::string> own_lines = lines_of(slurp(dir / "own-pace.csv")), lines = lines_of(rows);
+  REQUIRE(own_lines.size() == lines.size());
+  CHECK(lines[0].find(",KMD_40,") != std::string::npos);
+  CHECK(field(lines[0], 4) == "KMD_40");
+  CHECK(field(lines[0], 7) == "speed_ratio_40");
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    CHECK(field(own_lines[i], 4) == field(lines[i], 4));
+    CHECK(field(own_lines[i], 7) != field(lines[i], 7));
+  }
+  expect_error({"select", "--model", run.string(), "--speed-against-train=false", "--apply"}, 2,
+               {"--apply", "the scorer training used", "the training tracks' pace"});
+  expect_error({"select", "--model", run.string(), "--speed-against-train=maybe"}, 2, {"--speed-against-train"});
   CHECK(slurp(run / "validation.csv") == rows);
+
+  // The run's data moved: --data names it again, and it must be the same data.
+  const fs::path data_copy = dir / "data", moved = dir / "data-moved", moved_run = dir / "moved-run";
+  fs::copy(tiny_data(), data_copy, fs::copy_options::recursive);
+  exec_ok(with(train_args(moved_run, 2, 2), {"--keep-every", "2", "--data", data_copy.string()}));
+  fs::rename(data_copy, moved);
+  expect_error({"select", "--model", moved_run.string()}, 1, {"no longer exists", "select: --data DIR"});
+  CHECK(contains(exec_ok({"select", "--model", moved_run.string(), "--data", moved.string()}).out, "chosen: snapshot 2 "));
+  expect_error({"select", "--model", moved_run.string(), "--data", (dir / "nowhere").string()}, 2, {"--data", "is not a folder"});
+  std::vector<fs::path> tracks;
+  for (const auto& e : fs::directory_iterator(moved / "train")) tracks.push_back(e.path());
+  std::sort(tracks.begin(), tracks.end());
+  REQUIRE(tracks.size() >= 2);
+  fs::copy_file(tracks[0], tracks[1], fs::copy_options::overwrite_existing);
+  expect_error({"select", "--model", moved_run.string(), "--data", moved.string()}, 2, {"--data", "is not the data", "fingerprint"});
   CHECK(slurp(run / "best" / "checkpoint.bin") == best);
 
   // Bad input: a clear one-line error, nothing written.
