@@ -51,6 +51,7 @@ int run_select(int argc, char** argv) {
                         "and choose among them by the selection rule (docs/training.md, \"Data, validation split and snapshot selection\").\n"
                         "Prints one line per snapshot and the choice; changes nothing in the run unless --apply.");
   const std::string training_seed = std::to_string(metrics::ValidationOptions{}.seed);
+  const auto* pace_setting = models::find_setting(models::TrainConfig::settings(), "speed_against_train");
   // clang-format off
   opts.add_options()
     ("model", "run directory trained with --keep-every and a validation split", cxxopts::value<std::string>())
@@ -62,7 +63,7 @@ int run_select(int argc, char** argv) {
     ("samples", "sequences generated per reference (default: the run's --validation-samples)", cxxopts::value<int>())
     ("speed-against-train", "true: the speed ratio divides by the training tracks' pace; false: by the validation "
                             "references' own (default: the run's --speed-against-train)",
-     cxxopts::value<std::string>()->implicit_value("true"), "BOOL")
+     cxxopts::value<std::string>()->implicit_value("true"), pace_setting->value_name)
     ("data", "the run's dataset, moved: a folder with the content the run recorded (default: the folder it recorded)",
      cxxopts::value<std::string>(), "DIR")
     ("threads", "OpenMP threads (0 = default)", cxxopts::value<int>()->default_value("0"))
@@ -83,7 +84,6 @@ int run_select(int argc, char** argv) {
   const bool apply = a.count("apply") > 0;
   const long long scorer_seed = a["scorer-seed"].as<long long>();
   if (scorer_seed < 0) throw UsageError("--scorer-seed must be >= 0, got " + std::to_string(scorer_seed));
-  const std::optional<int> samples = a.count("samples") ? std::optional<int>(a["samples"].as<int>()) : std::nullopt;
   set_threads(a["threads"].as<int>());
 
   const std::string last = checkpoint_path(run);
@@ -103,8 +103,8 @@ int run_select(int argc, char** argv) {
     throw std::runtime_error(last + ": its training configuration: " + e.what());
   }
   const metrics::ValidationOptions training_scorer = run_scorer_options(train);
-  if (samples) {  // the range of --validation-samples
-    train.validation_samples = *samples;
+  if (a.count("samples")) {  // the range of --validation-samples
+    train.validation_samples = a["samples"].as<int>();
     try {
       models::find_setting(models::TrainConfig::settings(), "validation_samples")->check_range(train);
     } catch (const models::SettingError& e) {
@@ -113,7 +113,7 @@ int run_select(int argc, char** argv) {
   }
   if (a.count("speed-against-train")) {  // parsed as the training setting's own text
     try {
-      models::find_setting(models::TrainConfig::settings(), "speed_against_train")->set(train, a["speed-against-train"].as<std::string>());
+      pace_setting->set(train, a["speed-against-train"].as<std::string>());
     } catch (const models::SettingError& e) {
       throw UsageError("--speed-against-train " + e.problem());
     }
