@@ -321,7 +321,6 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   CHECK(contains(own_pace.out, "speed against the references' own pace (training's: seed 1, 16, the training tracks' pace)"));
   const std::vector<std::string> own_lines = lines_of(slurp(dir / "own-pace.csv")), lines = lines_of(rows);
   REQUIRE(own_lines.size() == lines.size());
-  CHECK(lines[0].find(",KMD_40,") != std::string::npos);
   CHECK(field(lines[0], 4) == "KMD_40");
   CHECK(field(lines[0], 7) == "speed_ratio_40");
   for (std::size_t i = 1; i < lines.size(); ++i) {
