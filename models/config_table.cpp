@@ -111,6 +111,8 @@ void migrate_config_text(ConfigText& kv, ConfigKind kind, const std::string& wha
   if (version < 15 && kind == ConfigKind::Train) kv.emplace("validation_samples", "4");
   // Texts before version 16 judged a snapshot's pace against the validation references' own continuations.
   if (version < 16 && kind == ConfigKind::Train) kv.emplace("speed_against_train", "0");
+  // Texts before version 17 took one D step per G step.
+  if (version < 17 && kind == ConfigKind::Train) kv.emplace("d_steps", "1");
   kv[kConfigVersionKey] = std::to_string(kConfigVersion);
 }
 

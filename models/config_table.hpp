@@ -213,7 +213,7 @@ struct SettingRule {
 
 /// The version of the configuration texts this code writes (the `config_version` key). Texts
 /// without the key are version 1. migrate_config_text() brings older texts to this version.
-inline constexpr int kConfigVersion = 16;
+inline constexpr int kConfigVersion = 17;
 inline constexpr const char* kConfigVersionKey = "config_version";
 
 using ConfigText = std::map<std::string, std::string>;

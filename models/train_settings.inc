@@ -8,6 +8,10 @@ SUHMO_SETTING(double, lr_g, 2e-4, open(0, 1), Fixed, "generator learning rate")
 SUHMO_SETTING(double, lr_d, 1e-4, open(0, 1), Fixed, "discriminator learning rate")
 SUHMO_SETTING(double, beta1, 0.5, closed_open(0, 1), Fixed, "Adam beta1")
 SUHMO_SETTING(double, beta2, 0.999, closed_open(0, 1), Fixed, "Adam beta2")
+// The D/G step ratio of WGAN and BigGAN practice: a D that is behind G gives it a moving target;
+// each D step draws its own batch, windows and G rollout.
+SUHMO_SETTING(int, d_steps, 1, closed(1, 16), Fixed,
+              "discriminator steps per generator step (1 = the paper; each D step draws its own batch)")
 SUHMO_SETTING(std::int64_t, lr_step, 0, closed(0, 1e15), Fixed, "decay both learning rates every N iterations (0 = never)")
 SUHMO_SETTING(double, lr_gamma, 0.1, open_closed(0, 1), Fixed, "learning-rate decay factor")
 SUHMO_SETTING(double, clip, 1.0, at_least(0), Fixed, "global gradient-norm clip for G and D (authors' code: 1; 0 = off)")

@@ -82,6 +82,8 @@ void validate_for_gan(const ModelConfig& model, const TrainConfig& train) {
     throw SettingError("travel_lag", "must be at most pred_len (" + std::to_string(model.pred_len) + ") with lambda_travel > 0");
   if (train.lambda_spread > 0 && model.noise_dim == 0)
     throw SettingError("lambda_spread", "needs noise_dim > 0: without noise two rollouts of one start are the same");
+  if (train.d_steps > 1 && !model.adversarial)
+    throw SettingError("d_steps", "needs the discriminators (adversarial): the L2-only baseline has none to step");
 }
 
 Trainer::Trainer(const ModelConfig& model, const TrainConfig& train, std::vector<Track> tracks, DataParallel* parallel)
@@ -392,7 +394,8 @@ StepStats Trainer::step() {
     nn::StepLR(train_.lr_d, train_.lr_step, train_.lr_gamma).apply(*adam_d_, iteration_);
   }
   StepStats stats;
-  if (model_.adversarial) discriminator_step(stats);
+  if (model_.adversarial)
+    for (int i = 0; i < train_.d_steps; ++i) discriminator_step(stats);  // the statistics are the last D step's
   generator_step(stats);
   average_statistics(stats);
   stats.iteration = ++iteration_;

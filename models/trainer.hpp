@@ -1,6 +1,6 @@
 // One SUHMo (GAN) training run: the generator, the three discriminators, their Adam optimisers, the
 // window sampler and the random state, advanced one iteration (one D step, then one G step, as
-// the paper and the authors' code do) at a time. checkpoint()/restore() capture all of it, so a
+// the paper and the authors' code do; TrainConfig::d_steps D steps) at a time. checkpoint()/restore() capture all of it, so a
 // resumed run continues bit-for-bit (same seed and thread count).
 #pragma once
 

@@ -11,7 +11,7 @@ namespace models {
 void validate_for_vae(const TrainConfig& train) {
   const TrainConfig defaults;
   for (const char* key : {"lambda_l2", "lambda_rec", "lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "warmup_iters", "burn_in", "start_at_rest", "ema_decay",
-                          "d_augment", "d_augment_noise", "r1_gamma"}) {
+                          "d_augment", "d_augment_noise", "r1_gamma", "d_steps"}) {
     const Setting<TrainConfig>* s = find_setting(TrainConfig::settings(), key);
     if (s->get(train) != s->get(defaults))
       throw SettingError(key, "is a SUHMo (GAN) training setting; actor and hitdvae train without it (leave it at " + s->get(defaults) + ")");

@@ -126,6 +126,10 @@ TEST_CASE("config texts: versions and the migration of version 1", "[config]") {
   CHECK_FALSE(TrainConfig::parse(v15_train).speed_against_train);
   CHECK(TrainConfig{}.speed_against_train);
   CHECK_THROWS_WITH(TrainConfig::parse(with(train, "speed_against_train", "")), Catch::Contains("missing key 'speed_against_train'"));
+  // A version 16 run took one D step per G step.
+  const std::string v16_train = with(with(train, "config_version", "16"), "d_steps", "");
+  CHECK(TrainConfig::parse(v16_train).d_steps == 1);
+  CHECK_THROWS_WITH(TrainConfig::parse(with(train, "d_steps", "")), Catch::Contains("missing key 'd_steps'"));
 }
 
 TEST_CASE("a run directory written before the configuration tables loads, and resumes as that code continued it",

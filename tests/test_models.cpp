@@ -686,6 +686,34 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
   std::filesystem::remove(file);
 }
 
+TEST_CASE("d_steps takes that many D steps, each on its own batch, before every G step", "[models]") {
+  ModelConfig c = tiny(models::Variant::Rnn);
+  auto weights = [](ad::ParamStore& store) {
+    return Eigen::Map<const Eigen::Matrix<Real, Eigen::Dynamic, 1>>(store.values(), static_cast<Index>(store.size())).eval();
+  };
+  auto adam_steps = [](const nn::Checkpoint& k, const char* store) { return k.store(store).adam_step; };
+  models::TrainConfig training = suhmo::testing::tiny_training_config();
+  models::Trainer one(c, training, suhmo::testing::tiny_tracks());
+  training.d_steps = 3;
+  models::Trainer three(c, training, suhmo::testing::tiny_tracks());
+  for (int i = 0; i < 2; ++i) {
+    REQUIRE(one.step().finite());
+    REQUIRE(three.step().finite());
+  }
+  CHECK(adam_steps(one.checkpoint(), "discriminators") == 2);
+  CHECK(adam_steps(one.checkpoint(), "generator") == 2);
+  CHECK(adam_steps(three.checkpoint(), "discriminators") == 6);
+  CHECK(adam_steps(three.checkpoint(), "generator") == 2);
+  CHECK(three.iteration() == 2);
+  // The extra D steps move D (and so G's next gradient), not only the step count.
+  CHECK((weights(three.discriminators().params()) - weights(one.discriminators().params())).cwiseAbs().maxCoeff() > 0);
+  CHECK((weights(three.generator().params()) - weights(one.generator().params())).cwiseAbs().maxCoeff() > 0);
+  // The L2-only baseline has no D to step.
+  ModelConfig l2 = c;
+  l2.adversarial = false;
+  CHECK_THROWS_AS(models::Trainer(l2, training, suhmo::testing::tiny_tracks()), models::SettingError);
+}
+
 TEST_CASE("a checkpoint of another configuration is refused", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
   models::Trainer a(c, suhmo::testing::tiny_training_config(), suhmo::testing::tiny_tracks());

@@ -249,6 +249,8 @@ TEST_CASE("bad flags: unknown, out of range, odd batch, zero frames; exit 2 nami
   expect_failure(train({"--variant", "actor", "--d-variant", "hitdvae"}), 2, {"--d-variant"});
   expect_failure(train({"--lambda-travel", "1", "--travel-lag", "500"}), 2, {"--travel-lag must be at most pred_len"});
   expect_failure(train({"--lambda-spread", "1", "--noise-dim", "0"}), 2, {"--lambda-spread needs noise_dim > 0"});
+  expect_failure(train({"--d-steps", "0"}), 2, {"--d-steps"});
+  expect_failure(train({"--adversarial=false", "--d-steps", "2"}), 2, {"--d-steps needs the discriminators"});
   expect_failure(train({"--expected-shape-reversion=false", "--reversion-room"}), 2, {"--reversion-room needs expected_shape_reversion"});
   expect_failure(train({"--variant", "actor", "--noise-dim", "4"}), 2, {"--noise-dim", "variational"});
   CHECK(!fs::exists(run));  // nothing was created by a refused command
