@@ -50,6 +50,7 @@ SnapshotScorer make_snapshot_scorer(const RunData& data, const metrics::Validati
     s.metrics = {{"admitted", v.admitted ? 1.0 : 0.0},
                  {"max_block_implausible", v.max_block_implausible},
                  {"rare_implausible", v.rare_implausible},
+                 {"reference_collapse", v.reference_collapse},
                  {"KMD_40", v.kmd40.value},
                  {"KMD_40_se", v.kmd40.se},
                  {"FMD_40", v.fmd40},

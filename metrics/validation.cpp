@@ -166,6 +166,13 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
   // block too (their own continuations are implausible in some of its frames), so what tells a
   // generator that leaves it from one that holds it is the rest.
   if (!rare_long.empty()) v.rare_implausible = suite_.plausibility().implausible_share(rare_long);
+  {
+    std::vector<std::vector<TrackMatrix>> drift_groups;
+    for (std::size_t i = 0; i < gen.size(); ++i)
+      if (is_drift_[i]) drift_groups.push_back(gen[i]);
+    if (drift_groups.size() >= 2)
+      v.reference_collapse = reference_collapse(drift_groups, suite_.plausibility().mean_shape(), std::max(1, o.drift_frames / 2), o.drift_frames + 1);
+  }
 
   // KMD_40 at stride 10 on both sides: every sample and every real window count.
   const KmdScore k = suite_.kmd(validation_, all_1_H, kScoredFrames);
@@ -185,7 +192,7 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
 }
 
 std::string ValidationScorer::csv_header() {
-  return "selection_score,admitted,rejected_because,max_block_implausible,rare_implausible,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
+  return "selection_score,admitted,rejected_because,max_block_implausible,rare_implausible,reference_collapse,KMD_40,KMD_40_se,FMD_40,speed_ratio_40,"
          "speed_ratio_80,static_share,diversity_80,implausible_blocks,seconds";
 }
 
@@ -195,7 +202,7 @@ std::string ValidationScorer::csv_row(const ValidationScore& s) {
   std::string why = s.rejected_because;
   std::replace(why.begin(), why.end(), ',', ';');
   return fmt("%.6g", s.selection_score) + "," + (s.admitted ? "1" : "0") + "," + why + "," + fmt("%.4f", s.max_block_implausible) +
-         "," + fmt("%.4f", s.rare_implausible) + "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
+         "," + fmt("%.4f", s.rare_implausible) + "," + fmt("%.4f", s.reference_collapse) + "," + fmt("%.6g", s.kmd40.value) + "," + fmt("%.6g", s.kmd40.se) + "," + fmt("%.6g", s.fmd40) + "," +
          fmt("%.4f", s.speed_ratio_40) + "," + fmt("%.4f", s.speed_ratio_80) + "," + fmt("%.4f", s.static_share) + "," +
          fmt("%.4f", s.diversity_80) + "," + blocks + "," + fmt("%.3f", s.seconds);
 }

@@ -26,6 +26,10 @@
 //                          estimate it badly (docs/training.md).
 //   static_share           near-static share of generated frames 41..80 (all samples)
 //   diversity_80           diversity ratio (motion_stats.hpp) of the samples' frames 0..80
+//   reference_collapse     collapse across references (motion_stats.hpp) of the drift references'
+//                          generations over their second half, as eval reports it for the test
+//                          split: whether G moves every face to one expression. Reported, not in
+//                          the rule (NaN with fewer than 2 drift references).
 //   rare_implausible       implausible share of the rare faces' generations, frames 1..drift_frames:
 //                          whether G leaves a rare expression or head turn, as people do within a
 //                          second or two (their own frames 1..horizon: rare_real_implausible()).
@@ -46,6 +50,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -81,6 +86,7 @@ struct ValidationScore {
   std::vector<double> implausible_blocks;  ///< per block of the drift generations
   double max_block_implausible = 0;
   double rare_implausible = 0;             ///< of the rare faces' generations (0 without any)
+  double reference_collapse = std::numeric_limits<double>::quiet_NaN();  ///< of the drift references
   KernelDistance kmd40;                    ///< x SuiteConfig::kernel.scale
   double fmd40 = 0;
   double speed_ratio_40 = 0, speed_ratio_80 = 0;

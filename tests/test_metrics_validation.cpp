@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "metrics/anchors.hpp"
@@ -185,6 +186,40 @@ TEST_CASE("validation scorer: the rarest face of each track is scored apart", "[
   const ValidationScorer typical(f.train, f.validation, none);
   CHECK(typical.rare_references().empty());
   CHECK(typical.score(still()).rare_implausible == 0.0);
+}
+
+// Every reference's mouth opens by the same amount over the first 40 frames and stays open: one
+// expression for every face, with the samples of a reference alike.
+GenerateFn one_expression() {
+  return [](const Eigen::RowVectorXd& ref, int frames, int samples, std::uint64_t) {
+    const double iod = (ref.segment<2>(2 * 45) - ref.segment<2>(2 * 36)).norm();
+    TrackMatrix s = static_anchor(ref, frames + 1);
+    for (Eigen::Index t = 1; t <= frames; ++t)
+      for (int p : {6, 7, 8, 9, 10, 55, 56, 57, 58, 59, 65, 66, 67}) s(t, 2 * p + 1) += 0.3 * iod * std::min(1.0, t / 40.0);
+    return std::vector<TrackMatrix>(static_cast<std::size_t>(samples), s);
+  };
+}
+
+TEST_CASE("validation scorer: collapse across references is about 1 when every face takes one expression", "[metrics][validation]") {
+  if (suhmo::testing::skip_without_real_landmarks()) return;
+  const Fixture& f = fixture();
+  const ValidationScore collapsed = f.scorer.score(one_expression());
+  const ValidationScore real = f.scorer.score(real_motion(f.validation));
+  INFO("one expression: " << ValidationScorer::csv_row(collapsed));
+  INFO("real:           " << ValidationScorer::csv_row(real));
+  CHECK(collapsed.reference_collapse > 0.9);
+  CHECK(real.reference_collapse < 0.5);
+  // Reported, not ruled on: the same row without it is judged alike.
+  ValidationScore unseen = collapsed;
+  unseen.reference_collapse = 0.0;
+  f.scorer.apply_rule(unseen);
+  CHECK(unseen.admitted == collapsed.admitted);
+  CHECK(unseen.selection_score == collapsed.selection_score);
+  // Fewer than two drift references: no pair to compare.
+  ValidationOptions one_drift;
+  one_drift.drift_references = 1;
+  const ValidationScorer single(f.train, f.validation, one_drift);
+  CHECK(std::isnan(single.score(still()).reference_collapse));
 }
 
 TEST_CASE("validation scorer: the rule rejects by each criterion", "[metrics][validation]") {

@@ -33,6 +33,14 @@ std::string field(const std::string& line, std::size_t column) {
   return column < f.size() ? f[column] : std::string();
 }
 
+/// The column called `name` in a CSV header line (fails the test when there is none).
+std::size_t column_named(const std::string& header, const std::string& name) {
+  for (std::size_t i = 0; !field(header, i).empty(); ++i)
+    if (field(header, i) == name) return i;
+  FAIL("no column " << name << " in " << header);
+  return 0;
+}
+
 /// --help text with its line wrapping undone.
 std::string unwrapped(const std::string& help) {
   std::string out;
@@ -321,11 +329,10 @@ TEST_CASE("select: scoring a run's snapshots again gives its own rows and choice
   CHECK(contains(own_pace.out, "speed against the references' own pace (training's: seed 1, 16, the training tracks' pace)"));
   const std::vector<std::string> own_lines = lines_of(slurp(dir / "own-pace.csv")), lines = lines_of(rows);
   REQUIRE(own_lines.size() == lines.size());
-  CHECK(field(lines[0], 4) == "KMD_40");
-  CHECK(field(lines[0], 7) == "speed_ratio_40");
+  const std::size_t kmd = column_named(lines[0], "KMD_40"), speed = column_named(lines[0], "speed_ratio_40");
   for (std::size_t i = 1; i < lines.size(); ++i) {
-    CHECK(field(own_lines[i], 4) == field(lines[i], 4));
-    CHECK(field(own_lines[i], 7) != field(lines[i], 7));
+    CHECK(field(own_lines[i], kmd) == field(lines[i], kmd));
+    CHECK(field(own_lines[i], speed) != field(lines[i], speed));
   }
   expect_error({"select", "--model", run.string(), "--speed-against-train=false", "--apply"}, 2,
                {"--apply", "the scorer training used", "the training tracks' pace"});
