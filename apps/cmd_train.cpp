@@ -104,9 +104,11 @@ const std::vector<Preset>& presets() {
        // Measured on the validation split: the Transformer at weight 3 moves too fast (median speed ratio 1.23);
        // its snapshots swing in pace, and a short weight average of G selects better ones. The RNN leaves a
        // rare face a little and is selected better with room towards its expected shape and the mean shape;
-       // the Transformer's selected snapshots are worse with it (docs/training.md).
+       // with the same rooms the Transformer moves every face less alike (collapse across references) and
+       // keeps snapshots with a lower KMD_40 (docs/training.md).
        {{"transformer", "lambda_spread", "1"}, {"transformer", "ema_decay", "0.99"}, {"rnn", "expected_shape_reversion", "1"},
-        {"rnn", "reversion_room", "1"}, {"rnn", "return_room", "1"}}},
+        {"rnn", "reversion_room", "1"}, {"rnn", "return_room", "1"}, {"transformer", "expected_shape_reversion", "1"},
+        {"transformer", "reversion_room", "1"}, {"transformer", "return_room", "1"}}},
       {"paper",
        "the paper's setting (section 4.1)",
        {{"hidden", "1024"}, {"embed", "1024"}, {"embed_d", "128"}, {"batch", "120"}, {"lr_g", "2e-5"}, {"lr_d", "1e-5"},
@@ -133,7 +135,7 @@ const std::vector<BaselineReset> kBaselineResets{
     // the paper's output: velocity modes instead
     {"output_space", "landmarks", {"expression_modes", "expression_bound", "scaled_steps", "bounded_state", "expression_range", "expected_shape_reversion", "reversion_room", "return_room"}},
     {"adversarial", "0", {"lambda_speed", "lambda_offset", "lambda_travel", "lambda_spread", "noise_dim"}},
-    // The RNN's rooms need the expected shape and the bounded state (and the room to the mean shape
+    // The rooms need the expected shape and the bounded state (and the room to the mean shape
     // the reversion room): turning one off turns off what rests on it, unless that is asked for too.
     {"expected_shape_reversion", "0", {"reversion_room", "return_room"}},
     {"bounded_state", "0", {"reversion_room", "return_room"}},

@@ -257,8 +257,9 @@ TEST_CASE("the cpu preset's training configuration, what the baselines drop from
   CHECK(transformer.discriminator_variant() == models::Variant::Rnn);  // LSTM discriminators in the cpu preset
   CHECK(transformer_training.lambda_spread == 1.0);  // the preset's values for the Transformer
   CHECK(transformer_training.ema_decay == 0.99);
-  CHECK_FALSE(transformer.expected_shape_reversion);
-  CHECK_FALSE(transformer.return_room);
+  CHECK(transformer.expected_shape_reversion);  // the rooms, as for the RNN
+  CHECK(transformer.reversion_room);
+  CHECK(transformer.return_room);
   const auto [transformer_asked, transformer_asked_training] =
       configuration("transformer_spread", {"--variant", "transformer", "--lambda-spread", "3"});
   CHECK(transformer_asked_training.lambda_spread == 3.0);  // a flag beats the preset's variant value
