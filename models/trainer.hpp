@@ -1,7 +1,7 @@
 // One SUHMo (GAN) training run: the generator, the three discriminators, their Adam optimisers, the
-// window sampler and the random state, advanced one iteration (one D step, then one G step, as
-// the paper and the authors' code do; TrainConfig::d_steps D steps) at a time. checkpoint()/restore() capture all of it, so a
-// resumed run continues bit-for-bit (same seed and thread count).
+// window sampler and the random state, advanced one iteration (TrainConfig::d_steps D steps, one
+// as in the paper and the authors' code, then one G step) at a time. checkpoint()/restore() capture
+// all of it, so a resumed run continues bit-for-bit (same seed and thread count).
 #pragma once
 
 #include <cstdint>

@@ -188,6 +188,8 @@ TEST_CASE("validation scorer: the rarest face of each track is scored apart", "[
   CHECK(typical.score(still()).rare_implausible == 0.0);
 }
 
+namespace {
+
 // Every reference's mouth opens by the same amount over the first 40 frames and stays open: one
 // expression for every face, with the samples of a reference alike.
 GenerateFn one_expression() {
@@ -199,6 +201,8 @@ GenerateFn one_expression() {
     return std::vector<TrackMatrix>(static_cast<std::size_t>(samples), s);
   };
 }
+
+}  // namespace
 
 TEST_CASE("validation scorer: collapse across references is about 1 when every face takes one expression", "[metrics][validation]") {
   if (suhmo::testing::skip_without_real_landmarks()) return;

@@ -686,7 +686,7 @@ TEST_CASE("the weight average of G follows its recurrence, is checkpointed and i
   std::filesystem::remove(file);
 }
 
-TEST_CASE("d_steps takes that many D steps, each on its own batch, before every G step", "[models]") {
+TEST_CASE("d_steps takes that many D steps before every G step", "[models]") {
   ModelConfig c = tiny(models::Variant::Rnn);
   auto weights = [](ad::ParamStore& store) {
     return Eigen::Map<const Eigen::Matrix<Real, Eigen::Dynamic, 1>>(store.values(), static_cast<Index>(store.size())).eval();
