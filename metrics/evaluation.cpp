@@ -291,7 +291,7 @@ EvalResult evaluate_generator(const MetricSuite& suite, const std::vector<TrackM
     res.implausible_drift = suite.implausible_drift(long_all, o.drift_block, o.drift_frames);
     res.drift_references = static_cast<long>(long_seqs.size());
     const Eigen::RowVectorXd& mean_shape = suite.plausibility().mean_shape();
-    const int from = o.drift_frames / 2, to = o.drift_frames + 1;
+    const auto [from, to] = collapse_frames(o.drift_frames);
     std::vector<std::vector<TrackMatrix>> drift_groups;
     for (std::size_t i : drift_idx) drift_groups.push_back(gen[i]);
     if (drift_groups.size() >= 2) res.reference_collapse = reference_collapse(drift_groups, mean_shape, from, to);

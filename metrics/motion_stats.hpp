@@ -53,4 +53,12 @@ Diversity diversity(const std::vector<std::vector<TrackMatrix>>& groups, const s
 /// expression about 1. Throws std::invalid_argument for fewer than 2 groups or short sequences.
 double reference_collapse(const std::vector<std::vector<TrackMatrix>>& groups, const Eigen::RowVectorXd& mean_shape, int from, int to);
 
+/// The frames collapse across references is measured over in drift generations of `drift_frames`
+/// frames after the reference: their second half, [from, to). eval (test split) and the validation
+/// scorer both use it, so their collapse columns compare.
+struct FrameRange {
+  int from, to;
+};
+inline FrameRange collapse_frames(int drift_frames) { return {drift_frames / 2 > 1 ? drift_frames / 2 : 1, drift_frames + 1}; }
+
 }  // namespace suhmo::metrics

@@ -157,6 +157,14 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
     sample0_1_40.emplace_back(gen[i][0].middleRows(1, kScoredFrames));
     groups.push_back(std::move(group));
   }
+  // The generations are not needed past this point: the drift references' move into their groups.
+  std::vector<std::vector<TrackMatrix>> drift_groups;
+  for (std::size_t i = 0; i < gen.size(); ++i)
+    if (is_drift_[i]) drift_groups.push_back(std::move(gen[i]));
+  if (drift_groups.size() >= 2) {
+    const FrameRange r = collapse_frames(o.drift_frames);
+    v.reference_collapse = reference_collapse(drift_groups, suite_.plausibility().mean_shape(), r.from, r.to);
+  }
   const auto real_1_40 = rows_of(refs_, 1, kScoredFrames);
   const auto real_41_80 = rows_of(refs_, kScoredFrames + 1, kScoredFrames);
 
@@ -166,13 +174,6 @@ ValidationScore ValidationScorer::score(const GenerateFn& generate) const {
   // block too (their own continuations are implausible in some of its frames), so what tells a
   // generator that leaves it from one that holds it is the rest.
   if (!rare_long.empty()) v.rare_implausible = suite_.plausibility().implausible_share(rare_long);
-  {
-    std::vector<std::vector<TrackMatrix>> drift_groups;
-    for (std::size_t i = 0; i < gen.size(); ++i)
-      if (is_drift_[i]) drift_groups.push_back(gen[i]);
-    if (drift_groups.size() >= 2)
-      v.reference_collapse = reference_collapse(drift_groups, suite_.plausibility().mean_shape(), std::max(1, o.drift_frames / 2), o.drift_frames + 1);
-  }
 
   // KMD_40 at stride 10 on both sides: every sample and every real window count.
   const KmdScore k = suite_.kmd(validation_, all_1_H, kScoredFrames);
